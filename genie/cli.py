@@ -1,8 +1,8 @@
 """The ``genie`` command: one entry point, one module per subcommand under ``genie.commands``.
 
-Each command module defines ``HELP`` (one line for ``genie --help``), ``add_arguments(parser)``
-and ``run(args) -> int``. Modules are imported lazily so ``genie --help`` stays fast and a
-command's heavy dependencies load only when it runs.
+Each command module defines ``add_arguments(parser)`` and ``run(args) -> int``; its docstring is the
+subcommand's description. Other packages add commands through the ``genie.commands`` entry-point group
+(the mission-control server registers ``genie serve`` that way), so ``genie`` never imports them by name.
 """
 
 from __future__ import annotations
@@ -10,6 +10,7 @@ from __future__ import annotations
 import argparse
 import importlib
 import sys
+from importlib.metadata import entry_points
 
 #: subcommand name -> (module under genie.commands, one-line help)
 COMMANDS: dict[str, tuple[str, str]] = {
@@ -27,15 +28,29 @@ COMMANDS: dict[str, tuple[str, str]] = {
 }
 
 
+#: entry-point commands: name -> one-line help (shown in the order below; the module is the entry point's)
+PLUGIN_HELP = {"serve": "mission control: web dashboard + API + live streams, driving the simulator or a real rover"}
+
+
+def plugin_commands() -> dict[str, str]:
+    """``genie.commands`` entry points: subcommand name -> module path."""
+    return {ep.name: ep.value for ep in entry_points(group="genie.commands")}
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="genie",
         description="GeNIE navigation and mission control for Earth Rover sidewalk robots.",
     )
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name, (module_name, help_text) in COMMANDS.items():
-        module = importlib.import_module(f"genie.commands.{module_name}")
-        p = sub.add_parser(name, help=help_text, description=module.__doc__)
+    modules = {name: f"genie.commands.{mod}" for name, (mod, _h) in COMMANDS.items()}
+    helps = {name: h for name, (_m, h) in COMMANDS.items()}
+    for name, mod in plugin_commands().items():
+        modules.setdefault(name, mod)
+        helps.setdefault(name, PLUGIN_HELP.get(name, f"(from {mod})"))
+    for name, mod in modules.items():
+        module = importlib.import_module(mod)
+        p = sub.add_parser(name, help=helps[name], description=module.__doc__)
         module.add_arguments(p)
         p.set_defaults(_module=module)
     return parser

@@ -221,6 +221,7 @@ class Navigator:
         on_cycle: Callable[[CycleInfo], None] | None = None,
         on_intervention: Callable[[dict], Awaitable[bool]] | None = None,
         vlm: Any = None,
+        start_index: int = 0,
     ) -> None:
         self.rover, self.model, self.profile = rover, model, profile
         self.cfg = config or NavigatorConfig()
@@ -245,12 +246,35 @@ class Navigator:
         self.targets: list[Target] = []
         self.index = 0
         self.radius_known: float | None = None
+        self.start_index = start_index  #: resume a mission-file run after this many checkpoints
+        #: set from outside (the server): while not None the loop holds still (or drives ``override``)
+        self.hold_reason: str | None = None
+        #: while held, a callable giving the operator's command (teleop), or None for a stop
+        self.override: Callable[[], Command | None] | None = None
+        self.last_telemetry: Telemetry | None = None
 
     # -- public -------------------------------------------------------------------------------------
 
     def cancel(self) -> None:
         """Ask the loop to stop at the next tick (it sends a stop on the way out)."""
         self._cancel.set()
+
+    def hold(self, reason: str, override: Callable[[], Command | None] | None = None) -> None:
+        """Hold the robot (pause, e-stop, an operator intervention): every tick sends ``override()`` or a
+        stop, perception keeps running for the live view, checkpoints are not reported."""
+        self.override = override
+        self.hold_reason = reason
+        self._event("hold", reason=reason)
+
+    def release(self) -> None:
+        """Let the navigator drive again (the stuck detector starts afresh: holding is not being stuck)."""
+        if self.hold_reason is None:
+            return
+        self._event("release", reason=self.hold_reason)
+        self.hold_reason, self.override = None, None
+        self.stuck.reset(self.clock.now())
+        self.sng.reset()
+        self.aligning = False
 
     async def run(self) -> RunResult:
         r = self.result
@@ -301,6 +325,7 @@ class Navigator:
         self._last_xy: tuple[float, float] | None = None
         self.speed = 0.0
         self.aligning = False
+        self._cycle_hook_failed = False
 
     async def _setup(self) -> None:
         cl = None
@@ -332,6 +357,7 @@ class Navigator:
             if not self.mission_targets:
                 raise NavigatorError("no checkpoints: the SDK lists none and no mission file was given")
             self.targets = list(self.mission_targets)
+            self.index = min(max(0, self.start_index), len(self.targets))
         self.result.checkpoints_total = len(self.targets)
         self.result.checkpoints_reached = self.index
         self._event("setup", sdk_mission=self.result.sdk_mission, checkpoints=len(self.targets), start_index=self.index)
@@ -367,6 +393,12 @@ class Navigator:
             if stale > cfg.stale_frame_abort_s:
                 r.status, r.message = "stale_frames", f"no new camera frame for {stale:.1f} s"
                 return
+            if self.hold_reason is not None:
+                override = self.override
+                cmd = (override() if override is not None else None) or Command(0.0, 0.0, f"hold: {self.hold_reason}")
+                await self._send(cmd)
+                await self.clock.sleep(cfg.tick_s - (self.clock.now() - tick_start))
+                continue
             done = await self._checkpoints()
             if done:
                 r.status, r.message = "completed", "all checkpoints reached"
@@ -402,6 +434,7 @@ class Navigator:
         tel: Telemetry | None = await self._io(self.rover.telemetry())
         if tel is None:
             return
+        self.last_telemetry = tel
         if tel.timestamp is not None:
             self.rover_offset = float(tel.timestamp) - self.clock.now()
         self.loc.update(tel)
@@ -527,9 +560,15 @@ class Navigator:
                     self.sng.new_plan(self.path_odom, frame.timestamp)
         self._cycle_ms.append((time.perf_counter() - t_start) * 1e3)
         if self.on_cycle is not None:
-            self.on_cycle(
-                CycleInfo(self.clock.now() - self.t0, frame, trav, bev, plan, self.loc.pose, goal_xy, guard, self.index)
+            info = CycleInfo(
+                self.clock.now() - self.t0, frame, trav, bev, plan, self.loc.pose, goal_xy, guard, self.index
             )
+            try:
+                self.on_cycle(info)
+            except Exception as exc:  # a viewer's bug must not end the run
+                if not self._cycle_hook_failed:
+                    self._event("cycle_hook_failed", error=f"{type(exc).__name__}: {exc}")
+                self._cycle_hook_failed = True
 
     def _guard(self, bev: np.ndarray) -> bool:
         vals = bev[self._guard_box]

@@ -1,0 +1,55 @@
+"""Start mission control: the API, the dashboard, live streams and the Rerun viewer (``genie serve``).
+
+Drives the built-in simulator by default (its SDK API on a loopback port) and, with ``GENIE_ROVER_URL``
+or ``--rover-url``, a real Earth Rovers SDK as well. Settings come from ``GENIE_*`` environment variables
+(see backend/README.md); the flags below override the common ones.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+
+
+def add_arguments(parser: argparse.ArgumentParser) -> None:
+    parser.add_argument("--host", default="127.0.0.1", help="interface to listen on (default 127.0.0.1)")
+    parser.add_argument("--port", type=int, default=8080, help="port (default 8080)")
+    parser.add_argument("--data-dir", help="database, recordings and token (default ./data; GENIE_DATA_DIR)")
+    parser.add_argument("--rover-url", help="a real Earth Rovers SDK base URL (GENIE_ROVER_URL)")
+    parser.add_argument("--no-rerun", action="store_true", help="do not serve the live Rerun web viewer")
+    parser.add_argument("--open", action="store_true", help="open the dashboard in a browser once it is up")
+
+
+def run(args: argparse.Namespace) -> int:
+    import logging
+    import threading
+    import webbrowser
+
+    import uvicorn
+
+    from backend.main import create_app
+    from backend.settings import Settings
+
+    if args.data_dir:
+        os.environ["GENIE_DATA_DIR"] = args.data_dir
+    if args.rover_url:
+        os.environ["GENIE_ROVER_URL"] = args.rover_url
+    if args.no_rerun:
+        os.environ["GENIE_RERUN"] = "false"
+    logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
+    logging.getLogger("httpx").setLevel(logging.WARNING)  # the control loop's 10 Hz requests
+    settings = Settings()
+    app = create_app(settings)
+    token = app.state.token
+    shown = "localhost" if args.host in ("127.0.0.1", "0.0.0.0") else args.host
+    url = f"http://{shown}:{args.port}/#token={token}"
+    print(f"genie serve: database {settings.db_url}", flush=True)
+    print(
+        f"genie serve: rover: built-in simulator{' + ' + settings.rover_url if settings.rover_url else ''}", flush=True
+    )
+    print(f"genie serve: open {url}", flush=True)
+    print(f"genie serve: API docs http://{shown}:{args.port}/api/docs  (token: {token})", flush=True)
+    if args.open:
+        threading.Timer(2.0, lambda: webbrowser.open(url)).start()
+    uvicorn.run(app, host=args.host, port=args.port, log_level="info", ws_ping_interval=20, ws_ping_timeout=20)
+    return 0

@@ -1,0 +1,69 @@
+"""FastAPI dependencies: settings, the database session, the run manager, and the bearer-token checks."""
+
+from __future__ import annotations
+
+import secrets
+from collections.abc import Iterator
+from typing import Annotated
+
+from fastapi import Depends, HTTPException, Request, WebSocket, status
+from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
+from sqlmodel import Session
+
+from backend.services.run_manager import RunManager
+from backend.settings import Settings
+
+_bearer = HTTPBearer(auto_error=False, description="GENIE_TOKEN (printed by `genie serve`)")
+
+
+def get_settings(request: Request) -> Settings:
+    return request.app.state.settings
+
+
+def get_manager(request: Request) -> RunManager:
+    return request.app.state.manager
+
+
+def get_session(request: Request) -> Iterator[Session]:
+    with Session(request.app.state.engine, expire_on_commit=False) as s:
+        yield s
+
+
+def token_ok(app_token: str, given: str | None) -> bool:
+    return bool(given) and secrets.compare_digest(given.encode(), app_token.encode())  # type: ignore[union-attr]
+
+
+def require_token(request: Request, creds: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]) -> None:
+    """Mutating routes: 401 without a bearer token, 403 with a wrong one."""
+    if creds is None or creds.scheme.lower() != "bearer" or not creds.credentials:
+        raise HTTPException(
+            status.HTTP_401_UNAUTHORIZED,
+            "missing bearer token (Authorization: Bearer <GENIE_TOKEN>)",
+            headers={"WWW-Authenticate": "Bearer"},
+        )
+    if not token_ok(request.app.state.token, creds.credentials):
+        raise HTTPException(status.HTTP_403_FORBIDDEN, "wrong token")
+
+
+def require_read(request: Request, creds: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]) -> None:
+    """Read-only routes: open when GENIE_PUBLIC_READ is on, else the same check as writes."""
+    if request.app.state.settings.public_read:
+        return
+    require_token(request, creds)
+
+
+def websocket_allowed(ws: WebSocket, write: bool) -> bool:
+    if not write and ws.app.state.settings.public_read:
+        return True
+    given = ws.query_params.get("token")
+    if given is None:
+        auth = ws.headers.get("authorization", "")
+        given = auth[7:] if auth.lower().startswith("bearer ") else None
+    return token_ok(ws.app.state.token, given)
+
+
+SessionDep = Annotated[Session, Depends(get_session)]
+ManagerDep = Annotated[RunManager, Depends(get_manager)]
+SettingsDep = Annotated[Settings, Depends(get_settings)]
+Write = Depends(require_token)
+Read = Depends(require_read)

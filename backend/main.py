@@ -1,0 +1,137 @@
+"""``create_app(settings)``: the mission-control FastAPI app.
+
+At start: migrate the database, mark runs that a dead server left active as ``interrupted`` (their rover
+gets a stop), load the demo mission into an empty database, start the built-in simulator and the Rerun
+viewer. At shutdown: stop every run (each ends with a stop command) and flush the database.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import logging
+from collections.abc import AsyncIterator
+from contextlib import asynccontextmanager
+from pathlib import Path
+
+from fastapi import FastAPI, HTTPException, Request
+from fastapi.exceptions import RequestValidationError
+from fastapi.middleware.cors import CORSMiddleware
+from fastapi.responses import FileResponse, JSONResponse
+from fastapi.staticfiles import StaticFiles
+from sqlmodel import Session, select
+from starlette.exceptions import HTTPException as StarletteHTTPException
+
+from backend.db import make_engine, upgrade
+from backend.models import Mission
+from backend.routes import interventions, live, missions, rovers, runs, system
+from backend.services.missions import UploadError, parse_upload, to_row
+from backend.services.rover_stop import stop_url
+from backend.services.rovers import RoverSlot, SdkRover, SimRover
+from backend.services.run_manager import RunManager, mark_interrupted
+from backend.settings import REPO_ROOT, Settings
+
+log = logging.getLogger("genie.server")
+FRONTEND = REPO_ROOT / "frontend"
+VERSION = "0.1.0"
+
+
+def _load_demo(engine, settings: Settings) -> None:  # type: ignore[no-untyped-def]
+    path = settings.demo_mission_path()
+    if path is None or not path.is_file():
+        return
+    with Session(engine) as s:
+        if s.exec(select(Mission.id)).first() is not None:
+            return
+        raw = path.read_bytes()
+        try:
+            m, name, fmt = parse_upload(path.name, raw, max(settings.max_upload_bytes, len(raw)))
+        except UploadError as exc:
+            log.warning("demo mission %s not loaded: %s", path, exc)
+            return
+        s.add(to_row(m, name, fmt, raw))
+        s.commit()
+
+
+def create_app(settings: Settings | None = None, *, start_simulator: bool = True) -> FastAPI:
+    settings = settings or Settings()
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    engine = make_engine(settings.db_url)
+
+    @asynccontextmanager
+    async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        await asyncio.to_thread(upgrade, engine)
+        interrupted = await asyncio.to_thread(mark_interrupted, engine, stop_url)
+        if interrupted:
+            log.warning("runs %s were active when the server stopped: marked interrupted", interrupted)
+        await asyncio.to_thread(_load_demo, engine, settings)
+        slots: dict[str, RoverSlot] = {"sim": SimRover(settings.sim_scenario)}
+        if settings.rover_url:
+            slots["real"] = SdkRover(settings.rover_url)
+        viewer = None
+        if settings.rerun:
+            from backend.services.rerun_viewer import RerunViewer
+
+            viewer = RerunViewer(settings.rerun_web_port, settings.rerun_grpc_port)
+            await asyncio.to_thread(viewer.start)
+        manager = RunManager(engine, slots, settings.data_dir, viewer)
+        manager.hub.bind(asyncio.get_running_loop())
+        app.state.manager = manager
+        if start_simulator:
+            asyncio.get_running_loop().run_in_executor(None, slots["sim"].start)  # type: ignore[attr-defined]
+        try:
+            yield
+        finally:
+            await asyncio.to_thread(manager.shutdown)
+            engine.dispose()
+
+    app = FastAPI(
+        title="GeNIE Mission Control",
+        version=VERSION,
+        description="Missions, runs, interventions and ERC scores for GeNIE rovers; live streams and Rerun recordings.",
+        lifespan=lifespan,
+        docs_url="/api/docs",
+        redoc_url=None,
+        openapi_url="/api/openapi.json",
+    )
+    app.state.settings = settings
+    app.state.engine = engine
+    app.state.token = settings.resolved_token()
+    app.state.version = VERSION
+    if settings.cors_origins:
+        app.add_middleware(
+            CORSMiddleware,
+            allow_origins=settings.cors_origins,
+            allow_methods=["*"],
+            allow_headers=["Authorization", "Content-Type"],
+        )
+
+    @app.exception_handler(RequestValidationError)
+    async def _invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:
+        parts = []
+        for e in exc.errors():
+            loc = ".".join(str(p) for p in e.get("loc", ()) if p not in ("body",))
+            parts.append(f"{loc}: {e.get('msg')}" if loc else str(e.get("msg")))
+        return JSONResponse({"detail": "; ".join(parts) or "invalid request"}, status_code=422)
+
+    @app.exception_handler(StarletteHTTPException)
+    async def _http(_request: Request, exc: StarletteHTTPException) -> JSONResponse:
+        return JSONResponse({"detail": exc.detail}, status_code=exc.status_code, headers=getattr(exc, "headers", None))
+
+    for r in (system, missions, runs, interventions, rovers, live):
+        app.include_router(r.router)
+
+    if (FRONTEND / "index.html").is_file():
+        app.mount("/static", StaticFiles(directory=FRONTEND), name="static")
+
+    @app.get("/", include_in_schema=False)
+    def index() -> FileResponse:
+        page = FRONTEND / "index.html"
+        if not page.is_file():
+            raise HTTPException(404, "the dashboard is not installed (frontend/index.html)")
+        return FileResponse(page, headers={"Cache-Control": "no-cache"})
+
+    return app
+
+
+def frontend_dir() -> Path:
+    return FRONTEND

@@ -1,0 +1,246 @@
+"""Runs: start a mission on a rover, pause / resume / stop, list, show, score, events, trajectory,
+the ``.rrd`` recording and its Rerun viewer link."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from fastapi import APIRouter, HTTPException, Query, Request, Response, status
+from fastapi.responses import FileResponse
+from sqlmodel import select
+
+from backend.deps import ManagerDep, Read, SessionDep, SettingsDep, Write
+from backend.models import ACTIVE_STATUSES, FINAL_STATUSES, Intervention, Mission, Run, RunEvent
+from backend.schemas import EventOut, InterventionOut, Message, RunCreate, RunOut, ScoreOut, ViewerOut
+from backend.services.missions import from_row
+from backend.services.run_manager import RunOptions, RunStateError
+from backend.services.scoring import run_score
+from backend.views import mission_origin, run_out
+
+router = APIRouter(prefix="/api/runs", tags=["runs"])
+_404 = {404: {"model": Message}}
+_409 = {404: {"model": Message}, 409: {"model": Message, "description": "not possible in the run's current state"}}
+
+
+def get_run(s: SessionDep, run_id: int) -> Run:
+    run = s.get(Run, run_id)
+    if run is None:
+        raise HTTPException(404, f"run {run_id} not found")
+    return run
+
+
+@router.post(
+    "",
+    status_code=status.HTTP_201_CREATED,
+    response_model=RunOut,
+    dependencies=[Write],
+    responses={**_409, 422: {"model": Message}},
+)
+def start_run(body: RunCreate, s: SessionDep, manager: ManagerDep, settings: SettingsDep) -> RunOut:
+    """Start a mission on a rover (the built-in simulator is ``sim``). One active run per rover: 409."""
+    mission = s.get(Mission, body.mission_id)
+    if mission is None or mission.deleted_at is not None:
+        raise HTTPException(404, f"mission {body.mission_id} not found")
+    slot = manager.rovers.get(body.rover)
+    if slot is None:
+        raise HTTPException(404, f"rover {body.rover!r} not found; rovers: {', '.join(manager.rovers)}")
+    busy = s.exec(select(Run.id).where(Run.rover == body.rover, Run.status.in_(ACTIVE_STATUSES))).first()  # type: ignore[attr-defined]
+    if busy is not None or slot.active_run_id is not None:
+        raise HTTPException(409, f"rover {body.rover!r} already has an active run ({busy or slot.active_run_id})")
+    perception = body.perception or ("samtp" if settings.samtp_checkpoint else "classical")
+    if perception == "samtp" and not settings.samtp_checkpoint:
+        raise HTTPException(422, "perception samtp needs GENIE_SAMTP_CHECKPOINT on the server")
+    run = Run(
+        mission_id=mission.id,
+        rover=body.rover,
+        rover_url=slot.url if slot.kind == "sdk" else None,  # type: ignore[arg-type]
+        strategy=body.strategy,
+        control=body.control,
+        perception=perception,
+        checkpoints_total=len(mission.checkpoints),
+    )
+    s.add(run)
+    s.commit()
+    s.refresh(run)
+    opts = RunOptions(
+        strategy=body.strategy,
+        control=body.control,
+        perception=perception,
+        samtp_checkpoint=settings.samtp_checkpoint,
+        sim_clock=settings.sim_clock,
+        live_fps=settings.live_fps,
+        teleop_deadman_s=settings.teleop_deadman_s,
+        stop_retry_s=settings.rover_stop_retry_s,
+    )
+    try:
+        manager.start(int(run.id), from_row(mission), mission_origin(mission), body.rover, opts)  # type: ignore[arg-type]
+    except RunStateError as exc:
+        run.status, run.reason = "failed", str(exc)
+        s.add(run)
+        s.commit()
+        raise HTTPException(409, str(exc)) from None
+    return run_out(s, run, manager)
+
+
+@router.get("", response_model=list[RunOut], dependencies=[Read])
+def list_runs(
+    s: SessionDep,
+    manager: ManagerDep,
+    status_: str | None = Query(None, alias="status", max_length=16),
+    mission_id: int | None = None,
+    limit: int = Query(200, ge=1, le=1000),
+) -> list[RunOut]:
+    q = select(Run).order_by(Run.id.desc()).limit(limit)  # type: ignore[union-attr]
+    if status_ is not None:
+        known = (*ACTIVE_STATUSES, *FINAL_STATUSES)
+        if status_ not in known:
+            raise HTTPException(422, f"status must be one of {', '.join(known)}")
+        q = q.where(Run.status == status_)
+    if mission_id is not None:
+        q = q.where(Run.mission_id == mission_id)
+    return [run_out(s, r, manager) for r in s.exec(q).all()]
+
+
+@router.get("/{run_id}", response_model=RunOut, dependencies=[Read], responses=_404)
+def show_run(run_id: int, s: SessionDep, manager: ManagerDep) -> RunOut:
+    return run_out(s, get_run(s, run_id), manager)
+
+
+def _control(run_id: int, s: SessionDep, manager: ManagerDep, action: str) -> RunOut:
+    run = get_run(s, run_id)
+    sup = manager.get(run_id)
+    if sup is None:
+        raise HTTPException(409, f"run {run_id} is not active ({run.status})")
+    try:
+        getattr(sup, action)()
+    except RunStateError as exc:
+        raise HTTPException(409, str(exc)) from None
+    if action == "stop":
+        sup.done.wait(10.0)
+        s.expire_all()
+        run = get_run(s, run_id)
+    return run_out(s, run, manager)
+
+
+@router.post("/{run_id}/pause", response_model=RunOut, dependencies=[Write], responses=_409)
+def pause_run(run_id: int, s: SessionDep, manager: ManagerDep) -> RunOut:
+    """Hold the robot (it gets stops); perception and the live view go on."""
+    return _control(run_id, s, manager, "pause")
+
+
+@router.post("/{run_id}/resume", response_model=RunOut, dependencies=[Write], responses=_409)
+def resume_run(run_id: int, s: SessionDep, manager: ManagerDep) -> RunOut:
+    """Resume a paused run (after the operator, an e-stop, or a lost link once the rover answers again)."""
+    return _control(run_id, s, manager, "resume")
+
+
+@router.post("/{run_id}/stop", response_model=RunOut, dependencies=[Write], responses=_409)
+def stop_run(run_id: int, s: SessionDep, manager: ManagerDep) -> RunOut:
+    """End the run: the navigator sends a stop and the score is stored."""
+    return _control(run_id, s, manager, "stop")
+
+
+@router.get("/{run_id}/score", response_model=ScoreOut, dependencies=[Read], responses=_404)
+def run_score_route(run_id: int, s: SessionDep, manager: ManagerDep) -> ScoreOut:
+    run = get_run(s, run_id)
+    sup = manager.get(run_id)
+    if sup is not None:
+        return ScoreOut.model_validate(sup.score())
+    if run.score:
+        return ScoreOut.model_validate(run.score)
+    mission = s.get(Mission, run.mission_id)
+    assert mission is not None
+    n_iv = len(s.exec(select(Intervention.id).where(Intervention.run_id == run_id)).all())
+    return ScoreOut.model_validate(
+        run_score(
+            rules_name=mission.rules,
+            points=mission.points,
+            checkpoints_total=len(mission.checkpoints),
+            reached_times_s=[],
+            interventions=n_iv,
+            flipped=run.flipped,
+            elapsed_s=run.elapsed_s,
+            time_limit_s=mission.time_limit_s,
+        )
+    )
+
+
+@router.get("/{run_id}/events", response_model=list[EventOut], dependencies=[Read], responses=_404)
+def run_events(
+    run_id: int,
+    s: SessionDep,
+    after: int = Query(0, ge=0),
+    limit: int = Query(1000, ge=1, le=10000),
+    kind: str | None = Query(None, max_length=64),
+) -> list[EventOut]:
+    get_run(s, run_id)
+    q = select(RunEvent).where(RunEvent.run_id == run_id, RunEvent.id > after).order_by(RunEvent.id).limit(limit)  # type: ignore[operator,arg-type]
+    if kind:
+        q = q.where(RunEvent.kind == kind)
+    return [EventOut.model_validate(e) for e in s.exec(q).all()]
+
+
+@router.get("/{run_id}/interventions", response_model=list[InterventionOut], dependencies=[Read], responses=_404)
+def run_interventions(run_id: int, s: SessionDep) -> list[InterventionOut]:
+    get_run(s, run_id)
+    rows = s.exec(select(Intervention).where(Intervention.run_id == run_id).order_by(Intervention.id)).all()  # type: ignore[arg-type]
+    return [InterventionOut.model_validate(r) for r in rows]
+
+
+@router.get("/{run_id}/trajectory", dependencies=[Read], responses=_404)
+def run_trajectory(run_id: int, s: SessionDep, manager: ManagerDep) -> dict:
+    """``points``: ``[t_s, east_m, north_m, yaw_rad]`` in the navigator's ENU frame (final runs: stored)."""
+    run = get_run(s, run_id)
+    sup = manager.get(run_id)
+    if sup is not None:
+        pts = list(sup.trajectory)
+        nav = sup.nav
+        if nav is not None:
+            off = pts[-1][0] if pts else 0.0
+            pts += [[round(p[0] + off, 2), *p[1:]] for p in nav.result.trajectory]
+        return {"points": pts}
+    return {"points": run.trajectory or []}
+
+
+def _recording_path(run: Run, manager: ManagerDep) -> Path | None:
+    sup = manager.get(int(run.id))  # type: ignore[arg-type]
+    if sup is not None and sup.recorder is not None and getattr(sup.recorder, "path", None):
+        return Path(sup.recorder.path)
+    return Path(run.recording_path) if run.recording_path else None
+
+
+@router.get(
+    "/{run_id}/recording", dependencies=[Read], responses={**_404, 200: {"content": {"application/octet-stream": {}}}}
+)
+def run_recording(run_id: int, s: SessionDep, manager: ManagerDep) -> Response:
+    """The run's Rerun recording (``.rrd``); opens in the Rerun viewer."""
+    run = get_run(s, run_id)
+    path = _recording_path(run, manager)
+    if path is None or not path.is_file():
+        raise HTTPException(404, f"run {run_id} has no recording")
+    data_dir = Path(manager.data_dir).resolve()
+    if data_dir not in path.resolve().parents:
+        raise HTTPException(404, f"run {run_id} has no recording")
+    return FileResponse(
+        path,
+        media_type="application/octet-stream",
+        filename=f"genie-run-{run_id}.rrd",
+        headers={"Access-Control-Allow-Origin": "*"},
+    )
+
+
+@router.get("/{run_id}/viewer", response_model=ViewerOut, dependencies=[Read], responses=_404)
+def run_viewer(run_id: int, request: Request, s: SessionDep, manager: ManagerDep, settings: SettingsDep) -> ViewerOut:
+    """A Rerun web viewer link: the live stream for the active run, the ``.rrd`` for a finished one."""
+    run = get_run(s, run_id)
+    viewer = manager.rerun
+    if viewer is None or not viewer.running:
+        why = "the Rerun viewer is off (GENIE_RERUN)" if viewer is None else f"the Rerun viewer failed: {viewer.error}"
+        return ViewerOut(url=None, live=False, reason=why)
+    host = settings.host_for_links or request.url.hostname or "127.0.0.1"
+    if manager.get(run_id) is not None:
+        return ViewerOut(url=viewer.live_url(host), live=True)
+    if not run.recording_path:
+        return ViewerOut(url=None, live=False, reason="no recording")
+    rrd = str(request.url_for("run_recording", run_id=run_id).replace(hostname=host))
+    return ViewerOut(url=viewer.file_url(host, rrd), live=False)

@@ -1,0 +1,174 @@
+"""Request and response bodies of the API (pydantic), with the examples OpenAPI shows."""
+
+from __future__ import annotations
+
+import datetime as dt
+from typing import Annotated, Any, Literal
+
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+
+
+def _utc(v: dt.datetime | None) -> dt.datetime | None:
+    """SQLite hands back naive datetimes; every time the API shows is UTC with its offset."""
+    if v is not None and v.tzinfo is None:
+        return v.replace(tzinfo=dt.UTC)
+    return v
+
+
+Utc = Annotated[dt.datetime, AfterValidator(_utc)]
+
+STRATEGIES = ("fusion", "no_fusion", "kmeans_only", "euclidean")
+CONTROLS = ("continuous", "stop-and-go")
+PERCEPTIONS = ("classical", "samtp")
+
+
+class _Out(BaseModel):
+    model_config = ConfigDict(from_attributes=True)
+
+
+class CheckpointOut(BaseModel):
+    sequence: int
+    lat: float
+    lon: float
+    name: str = ""
+    radius_m: float | None = None
+
+
+class LatLonOut(BaseModel):
+    lat: float
+    lon: float
+
+
+class MissionOut(_Out):
+    id: int
+    name: str
+    description: str
+    filename: str
+    format: str
+    points: int
+    radius_m: float
+    rules: str
+    time_limit_s: float | None
+    scenario: str | None
+    created_at: Utc
+    checkpoints: list[CheckpointOut]
+    origin: LatLonOut
+    checkpoints_enu: list[list[float]]
+    runs: int = 0
+
+
+class ScoreOut(BaseModel):
+    score: float
+    max_score: float
+    normalized: float
+    checkpoints_reached: int
+    checkpoints_total: int
+    interventions: int
+    penalty: float
+    flipped: bool
+    timed_out: bool = False
+    rules: str = "erc"
+    items: list[dict[str, Any]] = Field(default_factory=list)
+    lines: list[str] = Field(default_factory=list)
+    per_checkpoint: list[dict[str, Any]] = Field(default_factory=list)
+
+
+class RunCreate(BaseModel):
+    model_config = ConfigDict(
+        extra="forbid",
+        json_schema_extra={
+            "examples": [{"mission_id": 1, "rover": "sim", "strategy": "fusion", "control": "continuous"}]
+        },
+    )
+    mission_id: int = Field(ge=1)
+    rover: str = Field("sim", max_length=32)
+    strategy: Literal["fusion", "no_fusion", "kmeans_only", "euclidean"] = "fusion"
+    control: Literal["continuous", "stop-and-go"] = "continuous"
+    perception: Literal["classical", "samtp"] | None = None  #: None = SAM-TP when a checkpoint is configured
+
+
+class RunOut(_Out):
+    id: int
+    mission_id: int
+    mission_name: str = ""
+    rover: str
+    strategy: str
+    control: str
+    perception: str
+    status: str
+    reason: str
+    active: bool
+    created_at: Utc
+    started_at: Utc | None
+    ended_at: Utc | None
+    elapsed_s: float
+    checkpoints_total: int
+    checkpoints_reached: int
+    interventions: int = 0
+    intervention_active: bool = False
+    score: ScoreOut | None = None
+    has_recording: bool = False
+
+
+class EventOut(_Out):
+    id: int
+    run_id: int
+    t: float
+    at: Utc
+    kind: str
+    data: dict[str, Any]
+
+
+class InterventionCreate(BaseModel):
+    model_config = ConfigDict(
+        extra="forbid", json_schema_extra={"examples": [{"reason": "stuck on a kerb", "who": "alice"}]}
+    )
+    reason: str = Field("", max_length=500)
+    who: str = Field("", max_length=100)
+
+
+class InterventionEnd(BaseModel):
+    model_config = ConfigDict(extra="forbid")
+    note: str = Field("", max_length=500)
+
+
+class InterventionOut(_Out):
+    id: int
+    run_id: int
+    started_at: Utc
+    ended_at: Utc | None
+    reason: str
+    who: str
+    note: str
+    requested_by_robot: bool = False
+
+
+class Teleop(BaseModel):
+    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"linear": 0.5, "angular": 0.0}]})
+    linear: float = Field(ge=-1, le=1, allow_inf_nan=False)
+    angular: float = Field(ge=-1, le=1, allow_inf_nan=False)
+
+
+class RoverOut(BaseModel):
+    id: str
+    name: str
+    kind: str
+    url: str | None
+    active_run_id: int | None
+    connected: bool
+
+
+class EstopOut(BaseModel):
+    rover: str
+    stop_delivered: bool
+    run_id: int | None
+
+
+class ViewerOut(BaseModel):
+    url: str | None
+    live: bool
+    reason: str = ""
+
+
+class Message(BaseModel):
+    detail: str

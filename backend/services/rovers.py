@@ -1,0 +1,133 @@
+"""The rovers mission control can drive: the built-in simulator (always) and a real SDK (``GENIE_ROVER_URL``).
+
+A run asks its rover to *prepare* for a mission: the simulator loads the mission's scenario (or the
+default one) with the mission's checkpoints; a real rover is used as it is. Both are then driven through
+the same Earth Rovers SDK HTTP API by the same navigator.
+"""
+
+from __future__ import annotations
+
+import logging
+import threading
+from dataclasses import dataclass
+
+import httpx
+
+from genie.robots import RobotProfile, get_profile
+from missions import Mission
+
+log = logging.getLogger(__name__)
+
+
+@dataclass
+class Prepared:
+    url: str
+    profile: RobotProfile
+    scenario: str | None
+    lamp: int | None
+
+
+class RoverSlot:
+    id: str
+    name: str
+    kind: str
+    active_run_id: int | None = None
+
+    @property
+    def url(self) -> str | None:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def prepare(self, mission: Mission, clock: str) -> Prepared:  # pragma: no cover - overridden
+        raise NotImplementedError
+
+    def connected(self) -> bool:
+        url = self.url
+        if url is None:
+            return False
+        try:
+            return httpx.get(f"{url}/data", timeout=1.0).status_code < 500
+        except httpx.HTTPError:
+            return False
+
+    def stop_now(self, timeout_s: float = 2.0) -> bool:
+        """Send a stop straight away on a fresh connection (e-stop, restart); True when the rover took it."""
+        from backend.services.rover_stop import stop_url
+
+        return stop_url(self.url, timeout_s)
+
+    def close(self) -> None:
+        pass
+
+
+class SdkRover(RoverSlot):
+    """A real Earth Rovers SDK (or any server that speaks its API) at a fixed URL."""
+
+    def __init__(self, url: str, robot: str = "earth_rover_zero") -> None:
+        self.id, self.name, self.kind = "real", f"Earth Rover SDK at {url}", "sdk"
+        self._url = url.rstrip("/")
+        self.robot = robot
+
+    @property
+    def url(self) -> str | None:
+        return self._url
+
+    def prepare(self, mission: Mission, clock: str) -> Prepared:
+        return Prepared(self._url, get_profile(self.robot), None, None)
+
+
+class SimRover(RoverSlot):
+    """The built-in simulator, served over the SDK API on a loopback port, started on first use."""
+
+    def __init__(self, default_scenario: str = "campus_loop") -> None:
+        self.id, self.name, self.kind = "sim", "Built-in simulator", "simulator"
+        self.default_scenario = default_scenario
+        self._server = None
+        self._sim = None
+        self._lock = threading.Lock()
+
+    @property
+    def url(self) -> str | None:
+        return self._server.url if self._server is not None else None
+
+    def start(self) -> None:
+        """Start the simulator with the default scenario (once; later runs load their own scenario)."""
+        with self._lock:
+            if self._server is not None:
+                return
+            from genie.commands.sim import resolve_scenario
+            from genie.sim.server import ServerThread
+            from genie.sim.simulator import Simulator
+
+            self._sim = Simulator(resolve_scenario(self.default_scenario))
+            self._server = ServerThread(self._sim).start()
+            log.info("built-in simulator at %s", self._server.url)
+
+    def prepare(self, mission: Mission, clock: str) -> Prepared:
+        from genie.evaluation.runner import RunOptions, _is_dark, scenario_for
+
+        self.start()
+        assert self._sim is not None and self._server is not None
+        if not mission.scenario:
+            mission = _with_scenario(mission, self.default_scenario)
+        sc = scenario_for(mission, RunOptions(clock=clock))
+        self._sim.load(sc)
+        self._sim.warm()
+        return Prepared(self._server.url, self._sim.profile, sc.name, 1 if _is_dark(sc) else None)
+
+    def scenario_origin(self, name: str | None) -> tuple[float, float]:
+        from genie.commands.sim import resolve_scenario
+
+        sc = resolve_scenario(name or self.default_scenario)
+        return sc.world.origin.lat, sc.world.origin.lon
+
+    def close(self) -> None:
+        with self._lock:
+            if self._server is not None:
+                self._server.stop()
+                self._server = None
+
+
+def _with_scenario(mission: Mission, scenario: str) -> Mission:
+    import dataclasses
+
+    return dataclasses.replace(mission, scenario=scenario)

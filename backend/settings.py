@@ -1,0 +1,86 @@
+"""Server settings from ``GENIE_*`` environment variables (pydantic-settings), one object per app.
+
+Every knob an operator may need at a competition is here, with a default that works on a laptop with no
+network: SQLite under ``data/``, the built-in simulator, a generated token, the classical perception.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+from pydantic import Field, field_validator
+from pydantic_settings import BaseSettings, NoDecode, SettingsConfigDict
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+
+
+class Settings(BaseSettings):
+    """Mission-control settings; each field ``x`` is read from ``GENIE_X``."""
+
+    model_config = SettingsConfigDict(env_prefix="GENIE_", extra="ignore")
+
+    data_dir: Path = Path("data")
+    database_url: str | None = None  #: None = ``sqlite:///<data_dir>/genie.db``
+    rover_url: str | None = None  #: a real Earth Rovers SDK; None = only the built-in simulator
+    samtp_checkpoint: str | None = None
+    token: str | None = None  #: None = generated once and kept in ``<data_dir>/token``
+    public_read: bool = True
+    cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)
+    max_upload_bytes: int = Field(1_048_576, gt=0)
+    tile_url: str | None = None
+    sim_scenario: str = "campus_loop"
+    sim_clock: str = "realtime"
+    demo_mission: str = "missions/examples/campus_loop.yaml"
+    teleop_deadman_s: float = Field(0.5, gt=0, le=5)
+    rover_stop_retry_s: float = Field(1.0, gt=0)
+    live_fps: float = Field(5.0, gt=0, le=30)  #: camera / BEV frames per second sent to browsers
+    rerun: bool = True
+    rerun_web_port: int = 9090
+    rerun_grpc_port: int = 9876
+    host_for_links: str | None = None  #: host name put into viewer links (default: the request's host)
+
+    @field_validator("cors_origins", mode="before")
+    @classmethod
+    def _split_origins(cls, v: object) -> object:
+        if isinstance(v, str):
+            return [s.strip() for s in v.split(",") if s.strip()]
+        return v
+
+    @field_validator("sim_clock")
+    @classmethod
+    def _clock(cls, v: str) -> str:
+        if v not in ("realtime", "fast", "lockstep"):
+            raise ValueError(f"GENIE_SIM_CLOCK must be realtime, fast or lockstep, got {v!r}")
+        return v
+
+    @property
+    def db_url(self) -> str:
+        if self.database_url:
+            return self.database_url
+        return f"sqlite:///{(self.data_dir / 'genie.db').as_posix()}"
+
+    @property
+    def runs_dir(self) -> Path:
+        return self.data_dir / "runs"
+
+    def resolved_token(self) -> str:
+        """The bearer token: the setting, else one generated on first start and kept in the data folder."""
+        if self.token:
+            return self.token
+        import secrets
+
+        path = self.data_dir / "token"
+        if path.is_file() and path.read_text().strip():
+            return path.read_text().strip()
+        self.data_dir.mkdir(parents=True, exist_ok=True)
+        tok = secrets.token_urlsafe(18)
+        path.write_text(tok + "\n")
+        path.chmod(0o600)
+        return tok
+
+    def demo_mission_path(self) -> Path | None:
+        if not self.demo_mission:
+            return None
+        p = Path(self.demo_mission)
+        return p if p.is_absolute() else REPO_ROOT / p
