@@ -2,7 +2,7 @@
 PY := .venv/bin/python
 STAMP := .venv/.installed
 
-.PHONY: run test lint bench setup clean
+.PHONY: run demo test lint bench setup clean
 
 $(STAMP): pyproject.toml scripts/setup.sh
 	bash scripts/setup.sh
@@ -10,12 +10,17 @@ $(STAMP): pyproject.toml scripts/setup.sh
 
 setup: $(STAMP)
 
-## make run: the product's main job (for now: the perception → BEV → plan demo on a real frame)
+## make run: mission control (server + built-in simulator + the bundled demo mission); prints the URL
 run: $(STAMP)
+	.venv/bin/genie serve --open
+
+## make demo: the perception → BEV → plan pipeline on one real frame, as a PNG
+demo: $(STAMP)
 	.venv/bin/genie demo --out out/demo.png
 
-## make test: lint + every test this machine can run
+## make test: lint + every test this machine can run (installs Chromium and PostgreSQL for their tests)
 test: $(STAMP)
+	bash scripts/test_deps.sh
 	.venv/bin/ruff check .
 	.venv/bin/ruff format --check .
 	$(PY) -m pytest

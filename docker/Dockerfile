@@ -16,20 +16,18 @@ RUN python -c "import subprocess, sys, tomllib; \
 deps = tomllib.load(open('pyproject.toml', 'rb'))['project']['dependencies']; \
 subprocess.check_call([sys.executable, '-m', 'pip', 'install', *deps])"
 
-# Postgres driver for GENIE_DATABASE_URL=postgresql+psycopg://... (not a core dependency: the default
-# database is SQLite). Move this into a pyproject extra when the backend declares one.
-RUN pip install "psycopg[binary]>=3.1"
-
 # The repository (filtered by .dockerignore). Kept at /app: the backend serves frontend/ from here and
 # bundled missions/sim scenarios are read relative to it.
 COPY . .
-RUN pip install . \
+# Editable: the server finds frontend/, missions/ and the sim scenarios next to its code, in /app.
+RUN pip install --no-deps -e . \
     && useradd --create-home --uid 1000 genie \
     && mkdir -p /app/data \
     && chown -R genie:genie /app/data
 
 USER genie
-EXPOSE 8080
+# 8080 mission control; 9090 the Rerun web viewer; 9876 its gRPC stream
+EXPOSE 8080 9090 9876
 VOLUME ["/app/data"]
 
 # `genie serve` (mission control + built-in simulator rover unless GENIE_ROVER_URL is set).

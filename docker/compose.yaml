@@ -39,7 +39,9 @@ services:
     extra_hosts:
       - "host.docker.internal:host-gateway"
     ports:
-      - "8080:8080"
+      - "8080:8080"   # mission control
+      - "9090:9090"   # Rerun web viewer
+      - "9876:9876"   # Rerun gRPC stream (the viewer connects to it)
     volumes:
       - genie-data:/app/data
     restart: unless-stopped

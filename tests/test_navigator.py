@@ -308,3 +308,88 @@ def test_operator_intervention_callback_resumes():
     r = run(nav)
     assert calls and r.status == "completed"
     assert_ends_stopped(rover)
+
+
+def test_hold_sends_stops_and_release_drives_again():
+    nav, rover, clock = make(rover_kw={"checkpoints_enu": ((0.0, 80.0),)})
+
+    async def go():
+        task = asyncio.create_task(nav.run())
+        while clock.t < 5.0:
+            await asyncio.sleep(0)
+        assert rover.v > 0
+        nav.hold("paused")
+        t_hold = clock.t
+        while clock.t < t_hold + 3.0:
+            await asyncio.sleep(0)
+        held = [(lin, ang) for t, lin, ang in rover.controls if t > t_hold + 0.05]
+        y_held = rover.y
+        nav.release()
+        t_rel = clock.t
+        while clock.t < t_rel + 3.0:
+            await asyncio.sleep(0)
+        nav.cancel()
+        return await task, held, y_held, t_rel
+
+    r, held, y_held, t_rel = asyncio.run(go())
+    assert held and all(c == (0.0, 0.0) for c in held)  # every tick while held was a stop
+    assert any(lin > 0 for t, lin, _ in rover.controls if t > t_rel)  # drove again after release
+    assert rover.y > y_held
+    kinds = [e["event"] for e in r.events]
+    assert "hold" in kinds and "release" in kinds
+    assert_ends_stopped(rover)
+
+
+def test_hold_with_override_passes_teleop_through_and_falls_back_to_stop():
+    nav, rover, clock = make(rover_kw={"checkpoints_enu": ((0.0, 80.0),)})
+    from genie.control import Command
+
+    teleop: list[Command | None] = [Command(0.3, 0.5, "teleop")]
+
+    async def go():
+        task = asyncio.create_task(nav.run())
+        while clock.t < 2.0:
+            await asyncio.sleep(0)
+        nav.hold("intervention", lambda: teleop[0])
+        t0 = clock.t
+        while clock.t < t0 + 1.0:
+            await asyncio.sleep(0)
+        teleop[0] = None  # dead man: nothing fresh → stop
+        t1 = clock.t
+        while clock.t < t1 + 1.0:
+            await asyncio.sleep(0)
+        nav.cancel()
+        return await task, t0, t1
+
+    r, t0, t1 = asyncio.run(go())
+    during = [(lin, ang) for t, lin, ang in rover.controls if t0 + 0.05 < t < t1]
+    after = [(lin, ang) for t, lin, ang in rover.controls if t > t1 + 0.05]
+    assert during and all(c == (0.3, 0.5) for c in during)
+    assert after and all(c == (0.0, 0.0) for c in after)
+    assert r.checkpoints_reached == 0
+    assert_ends_stopped(rover)
+
+
+def test_start_index_resumes_a_mission_file_run_after_the_reached_checkpoints():
+    targets = [Target(1, *ORIGIN.to_latlon(0.0, 60.0), radius_m=3.0), Target(2, *ORIGIN.to_latlon(0.0, 8.0), radius_m=3.0)]
+    clock = FakeClock()
+    rover = FakeRover(clock, gated=False, sdk_mission=False)
+    cfg = NavigatorConfig(time_limit_s=60)
+    nav = Navigator(rover, OpenGround(), PROFILE, cfg, targets=targets, clock=clock, start_index=1)
+    r = run(nav)
+    assert r.status == "completed" and r.checkpoints_reached == 2
+    assert math.hypot(rover.x, rover.y - 8.0) < 3.0  # drove to the second checkpoint, not the first
+    assert_ends_stopped(rover)
+
+
+def test_a_failing_cycle_hook_does_not_end_the_run():
+    nav, rover, _ = make(rover_kw={"checkpoints_enu": ((0.0, 8.0),)})
+
+    def hook(_info):
+        raise ValueError("viewer bug")
+
+    nav.on_cycle = hook
+    r = run(nav)
+    assert r.status == "completed"
+    assert [e["event"] for e in r.events].count("cycle_hook_failed") == 1
+    assert_ends_stopped(rover)

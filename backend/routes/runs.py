@@ -189,15 +189,14 @@ def run_interventions(run_id: int, s: SessionDep) -> list[InterventionOut]:
 
 @router.get("/{run_id}/trajectory", dependencies=[Read], responses=_404)
 def run_trajectory(run_id: int, s: SessionDep, manager: ManagerDep) -> dict:
-    """``points``: ``[t_s, east_m, north_m, yaw_rad]`` in the navigator's ENU frame (final runs: stored)."""
+    """``points``: ``[t_s, east_m, north_m, yaw_rad]`` in the mission's ENU frame (``MissionOut.origin``)."""
     run = get_run(s, run_id)
     sup = manager.get(run_id)
     if sup is not None:
         pts = list(sup.trajectory)
         nav = sup.nav
-        if nav is not None:
-            off = pts[-1][0] if pts else 0.0
-            pts += [[round(p[0] + off, 2), *p[1:]] for p in nav.result.trajectory]
+        if nav is not None and sup.segment_t0 is not None:
+            pts += sup.segment_trajectory(nav, list(nav.result.trajectory))
         return {"points": pts}
     return {"points": run.trajectory or []}
 

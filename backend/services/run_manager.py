@@ -26,6 +26,7 @@ from dataclasses import dataclass, replace
 from pathlib import Path
 from typing import Any
 
+import numpy as np
 from sqlalchemy.engine import Engine
 from sqlmodel import select
 
@@ -130,6 +131,7 @@ class RunSupervisor:
         self.reached_times: list[float] = []
         self.elapsed_before = 0.0
         self.segment_t0: float | None = None
+        self.segment_offset = 0.0  #: run time at which the current navigator segment started
         self.interventions = 0
         self.flipped = False
         self.trajectory: list[list[float]] = []
@@ -139,12 +141,18 @@ class RunSupervisor:
         self._last_live = 0.0
         self._last_tel = 0.0
         self.recorder: Any = None
+        #: cycles waiting for the media thread (recording + live frames); full = drop, never wait
+        self.media: queue.Queue = queue.Queue(maxsize=3)
+        self.media_dropped = 0
+        self.final_override: tuple[str, str] | None = None  #: (status, reason) to end with instead (shutdown)
+        self.media_thread = threading.Thread(target=self._media_main, daemon=True, name=f"genie-media-{run_id}")
         self.thread = threading.Thread(target=self._thread_main, daemon=True, name=f"genie-run-{run_id}")
         self.done = threading.Event()
 
     # -- thread-safe controls (called from the API) -----------------------------------------------------
 
     def start(self) -> None:
+        self.media_thread.start()
         self.thread.start()
 
     @property
@@ -394,6 +402,7 @@ class RunSupervisor:
             if self.status == "starting":
                 self._set_status("running" if self.pause_reason is None else "paused", self.pause_reason or "")
             self.segment_t0 = time.monotonic()
+            self.segment_offset = self.elapsed_before
             try:
                 result = await nav.run()
             finally:
@@ -418,8 +427,25 @@ class RunSupervisor:
     def _absorb(self, result: RunResult) -> None:
         """Fold one navigator segment into the run (checkpoint times are run time, across segments)."""
         self.flipped = self.flipped or result.flipped
-        offset = self.trajectory[-1][0] if self.trajectory else 0.0
-        self.trajectory.extend([[round(p[0] + offset, 2), *p[1:]] for p in result.trajectory])
+        self.trajectory.extend(self.segment_trajectory(self.nav, result.trajectory))
+
+    def segment_trajectory(self, nav: Navigator | None, points: list[list[float]]) -> list[list[float]]:
+        """A navigator's ``[t, east, north, yaw]`` points (its own ENU frame, segment time) → run time and
+        the mission's ENU frame, the one the API and the map use."""
+        from genie.geo import LocalFrame
+
+        offset = self.segment_offset
+        src = nav.loc.frame if nav is not None else None
+        if not points or src is None:
+            return []
+        arr = np.asarray(points, float)
+        lat, lon, _alt = src.to_geodetic(arr[:, 1], arr[:, 2])
+        e, n = LocalFrame(*self.frame_origin).to_enu(lat, lon)
+        t = arr[:, 0] + offset
+        return [
+            [round(float(a), 2), round(float(b), 2), round(float(c), 2), round(float(d), 4)]
+            for a, b, c, d in zip(t, e, n, arr[:, 3], strict=True)
+        ]
 
     _link_back = False
 
@@ -495,29 +521,47 @@ class RunSupervisor:
             self._publish_score()
 
     def _on_cycle(self, info: CycleInfo) -> None:
+        """Per perception cycle (run thread): hand the recording and the live frames to the media thread.
+        When it falls behind, cycles are dropped there, never waited for here."""
         t = self.elapsed_before + info.t
         nav = self.nav
-        if self.recorder is not None:
-            with contextlib.suppress(Exception):
-                self.recorder.cycle(replace(info, t=t))
-        hub = self.m.hub
-        if not hub.watchers(self.run_id) or nav is None:
+        if nav is None:
             return
         now = time.monotonic()
-        if now - self._last_tel >= 0.2:
+        live = self.m.hub.watchers(self.run_id) > 0
+        if live and now - self._last_tel >= 0.2:
             self._last_tel = now
-            hub.publish(self.run_id, self._telemetry(t, info, nav))
-        if now - self._last_live < 1.0 / self.opts.live_fps:
-            return
-        self._last_live = now
-        hub.publish(self.run_id, plan_message(t, info.plan, info.goal_xy_m))
+            self.m.hub.publish(self.run_id, self._telemetry(t, info, nav))
+        frames = live and now - self._last_live >= 1.0 / self.opts.live_fps
+        if frames:
+            self._last_live = now
         try:
-            hub.publish_frame(
-                self.run_id, FRAME_CAMERA, camera_jpeg(info.frame.image, info.traversability, nav.projector, info.plan)
-            )
-            hub.publish_frame(self.run_id, FRAME_BEV, bev_jpeg(info.bev, nav.projector, info.plan))
-        except Exception:
-            log.exception("live frame encoding failed")
+            self.media.put_nowait((t, info, nav, frames))
+        except queue.Full:
+            self.media_dropped += 1
+
+    def _media_main(self) -> None:
+        """Media thread: Rerun logging and JPEG encoding of the live camera / BEV frames."""
+        while True:
+            item = self.media.get()
+            if item is None:
+                return
+            t, info, nav, frames = item
+            if self.recorder is not None:
+                try:
+                    self.recorder.cycle(replace(info, t=t))
+                except Exception:
+                    log.exception("recording failed")
+            if not frames:
+                continue
+            hub = self.m.hub
+            hub.publish(self.run_id, plan_message(t, info.plan, info.goal_xy_m))
+            try:
+                cam = camera_jpeg(info.frame.image, info.traversability, nav.projector, info.plan)
+                hub.publish_frame(self.run_id, FRAME_CAMERA, cam)
+                hub.publish_frame(self.run_id, FRAME_BEV, bev_jpeg(info.bev, nav.projector, info.plan))
+            except Exception:
+                log.exception("live frame encoding failed")
 
     def _telemetry(self, t: float, info: CycleInfo, nav: Navigator) -> dict:
         from genie.geo import LocalFrame
@@ -568,6 +612,8 @@ class RunSupervisor:
         return msg
 
     def _finish(self, status: str, reason: str) -> None:
+        if self.final_override is not None:
+            status, reason = self.final_override
         self.status, self.reason = status, reason
         score = self.score()
         run_id = self.run_id
@@ -575,6 +621,9 @@ class RunSupervisor:
         rec_path = (
             str(self.recorder.path) if self.recorder is not None and getattr(self.recorder, "path", None) else None
         )
+        self.media.put(None)  # the media thread finishes what is queued, then the recording is closed
+        if self.media_thread.is_alive():
+            self.media_thread.join(timeout=10)
         if self.recorder is not None:
             with contextlib.suppress(Exception):
                 self.recorder.close()
@@ -667,18 +716,22 @@ class RunManager:
     def estop(self, rover_id: str) -> dict:
         """Stop the rover now (a fresh connection, not the run's loop), then hold its active run."""
         slot = self.rovers[rover_id]
-        ok = slot.stop_now()
         run_id = slot.active_run_id
         sup = self.active.get(run_id) if run_id is not None else None
-        if sup is not None:
-            sup.event("estop", {"stop_delivered": ok})
+        if sup is not None:  # hold the navigator first so its next tick does not undo the stop
             with contextlib.suppress(RunStateError):
                 sup.pause("e-stop")
+        ok = slot.stop_now()
+        if sup is not None:  # a command the loop was already sending may land after ours: stop again
+            time.sleep(0.15)
+            ok = slot.stop_now() or ok
+            sup.event("estop", {"stop_delivered": ok})
         return {"rover": rover_id, "stop_delivered": ok, "run_id": run_id}
 
     def shutdown(self, timeout_s: float = 15.0) -> None:
         """Server going down: stop every run (each ends with a stop command) and flush the database."""
         for sup in list(self.active.values()):
+            sup.final_override = ("interrupted", "the server shut down during the run")
             with contextlib.suppress(RunStateError):
                 sup.stop()
         deadline = time.monotonic() + timeout_s
