@@ -31,7 +31,9 @@ def start_intervention(run_id: int, body: InterventionCreate, s: SessionDep, man
         raise HTTPException(409, f"run {run_id} is not active")
     if sup.intervention_id is not None:
         raise HTTPException(409, f"intervention {sup.intervention_id} is already active")
-    iv = Intervention(run_id=run_id, reason=body.reason.strip(), who=body.who.strip())
+    iv = Intervention(
+        run_id=run_id, reason=body.reason.strip(), who=body.who.strip(), requested_by_robot=sup.robot_request_pending
+    )
     s.add(iv)
     s.flush()
     try:

@@ -144,6 +144,7 @@ class RunSupervisor:
         #: cycles waiting for the media thread (recording + live frames); full = drop, never wait
         self.media: queue.Queue = queue.Queue(maxsize=3)
         self.media_dropped = 0
+        self.robot_request_pending = False  #: the navigator is waiting for an operator intervention
         self.final_override: tuple[str, str] | None = None  #: (status, reason) to end with instead (shutdown)
         self.media_thread = threading.Thread(target=self._media_main, daemon=True, name=f"genie-media-{run_id}")
         self.thread = threading.Thread(target=self._thread_main, daemon=True, name=f"genie-run-{run_id}")
@@ -488,6 +489,13 @@ class RunSupervisor:
         assert nav is not None
         self.m.hub.publish(self.run_id, {"type": "attention", "message": "the robot asks for an intervention", **info})
         start_id = self.intervention_id
+        self.robot_request_pending = True
+        try:
+            return await self._operator_loop(nav, start_id)
+        finally:
+            self.robot_request_pending = False
+
+    async def _operator_loop(self, nav: Navigator, start_id: int | None) -> bool:
         while not self._stop.is_set():
             if self.intervention_id is None and start_id is not None:
                 return True
