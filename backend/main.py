@@ -105,6 +105,18 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
             allow_headers=["Authorization", "Content-Type"],
         )
 
+    @app.middleware("http")
+    async def _limit_body(request: Request, call_next):  # type: ignore[no-untyped-def]
+        """Refuse an oversized body before it is read (the upload route checks the exact size again)."""
+        length = request.headers.get("content-length")
+        limit = settings.max_upload_bytes + 64 * 1024  # multipart framing
+        if length is not None and (not length.isdigit() or int(length) > limit):
+            what = (
+                "not a number" if not length.isdigit() else f"{int(length)} bytes (at most {settings.max_upload_bytes})"
+            )
+            return JSONResponse({"detail": f"request body too large: {what}"}, status_code=413)
+        return await call_next(request)
+
     @app.exception_handler(RequestValidationError)
     async def _invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:
         parts = []
