@@ -18,6 +18,7 @@ from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
+from sqlalchemy.exc import DataError
 from sqlmodel import Session, select
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
@@ -128,6 +129,12 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
     @app.exception_handler(StarletteHTTPException)
     async def _http(_request: Request, exc: StarletteHTTPException) -> JSONResponse:
         return JSONResponse({"detail": exc.detail}, status_code=exc.status_code, headers=getattr(exc, "headers", None))
+
+    @app.exception_handler(OverflowError)
+    @app.exception_handler(DataError)
+    async def _out_of_range(_request: Request, _exc: Exception) -> JSONResponse:
+        # an id / number beyond the database's 64-bit integers (SQLite: OverflowError, Postgres: DataError)
+        return JSONResponse({"detail": "a number in the request is out of range"}, status_code=422)
 
     for r in (system, missions, runs, interventions, rovers, live):
         app.include_router(r.router)

@@ -35,6 +35,7 @@ def _hello(ws: WebSocket, run_id: int) -> dict | None:
 async def live(ws: WebSocket, run_id: int) -> None:
     """Telemetry, plans, events, state and score as JSON; camera (kind 1) and BEV (kind 2) JPEGs as binary
     messages whose first byte is the kind. Only the newest frame of each kind waits for a slow client."""
+    await ws.accept()  # accept first, so the client sees why it is closed (4401 / 4404)
     if not websocket_allowed(ws, write=False):
         await ws.close(code=4401, reason="token required")
         return
@@ -42,7 +43,6 @@ async def live(ws: WebSocket, run_id: int) -> None:
     if hello is None:
         await ws.close(code=4404, reason=f"run {run_id} not found")
         return
-    await ws.accept()
     hub = ws.app.state.manager.hub
     client = hub.subscribe(run_id)
     try:
@@ -74,10 +74,10 @@ async def live(ws: WebSocket, run_id: int) -> None:
 @router.websocket("/api/runs/{run_id}/control")
 async def control(ws: WebSocket, run_id: int) -> None:
     """Operator socket: ``{"linear", "angular"}`` teleop (during an intervention) or ``{"estop": true}``."""
+    await ws.accept()
     if not websocket_allowed(ws, write=True):
         await ws.close(code=4401, reason="token required")
         return
-    await ws.accept()
     manager = ws.app.state.manager
     try:
         while True:

@@ -329,7 +329,10 @@ class ServerThread:
 
     def __init__(self, sim: Simulator, host: str = "127.0.0.1", port: int = 0) -> None:
         self.sim = sim
-        config = uvicorn.Config(create_app(sim), host=host, port=port, log_level="warning", lifespan="on")
+        # no logging config and no level changes: an embedding process (genie serve) keeps its own logs
+        config = uvicorn.Config(
+            create_app(sim), host=host, port=port, log_level=None, log_config=None, access_log=False, lifespan="on"
+        )
         self.server = uvicorn.Server(config)
         self.thread = threading.Thread(target=self.server.run, daemon=True, name="genie-sim-server")
         self.host = host
