@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+from functools import lru_cache
 from pathlib import Path
 
+from sqlalchemy import case
 from sqlmodel import Session, func, select
 
 from backend.models import ACTIVE_STATUSES, Intervention, Mission, Run
@@ -12,16 +14,24 @@ from backend.services.run_manager import RunManager
 from genie.geo import LocalFrame
 
 
+@lru_cache(maxsize=64)
+def scenario_origin(name: str) -> tuple[float, float] | None:
+    """A bundled scenario's world origin (parsed once per name)."""
+    try:
+        from genie.commands.sim import resolve_scenario
+
+        o = resolve_scenario(name).world.origin
+        return o.lat, o.lon
+    except Exception:
+        return None
+
+
 def mission_origin(row: Mission) -> tuple[float, float]:
     """The ENU origin the map uses: the simulator scenario's origin, else the first checkpoint."""
     if row.scenario:
-        try:
-            from genie.commands.sim import resolve_scenario
-
-            o = resolve_scenario(row.scenario).world.origin
-            return o.lat, o.lon
-        except Exception:
-            pass
+        o = scenario_origin(row.scenario)
+        if o is not None:
+            return o
     c = row.checkpoints[0]
     return float(c["lat"]), float(c["lon"])
 
@@ -41,24 +51,45 @@ def mission_out(s: Session, row: Mission) -> MissionOut:
     )
 
 
-def run_out(s: Session, run: Run, manager: RunManager | None = None) -> RunOut:
+def run_facts(s: Session, run_ids: list[int]) -> dict[int, tuple[str, int, int]]:
+    """run id → (mission name, interventions, open interventions), in two queries for any number of runs."""
+    if not run_ids:
+        return {}
+    names = dict(
+        s.exec(
+            select(Run.id, Mission.name).join(Mission, Mission.id == Run.mission_id).where(Run.id.in_(run_ids))
+        ).all()
+    )  # type: ignore[union-attr,attr-defined]
+    counts = {
+        rid: (int(n), int(o or 0))
+        for rid, n, o in s.exec(
+            select(
+                Intervention.run_id,
+                func.count(),
+                func.sum(case((Intervention.ended_at == None, 1), else_=0)),  # noqa: E711
+            )
+            .where(Intervention.run_id.in_(run_ids))  # type: ignore[attr-defined]
+            .group_by(Intervention.run_id)
+        ).all()
+    }
+    return {rid: (names.get(rid, ""), *counts.get(rid, (0, 0))) for rid in run_ids}
+
+
+def run_out(
+    s: Session, run: Run, manager: RunManager | None = None, facts: dict[int, tuple[str, int, int]] | None = None
+) -> RunOut:
     """The stored run, overlaid with the live state of its supervisor when it is active."""
-    mission = s.get(Mission, run.mission_id)
-    n_iv = s.exec(select(func.count()).select_from(Intervention).where(Intervention.run_id == run.id)).one()
-    open_iv = s.exec(
-        select(func.count())
-        .select_from(Intervention)
-        .where(Intervention.run_id == run.id, Intervention.ended_at == None)  # noqa: E711
-    ).one()
+    rid = int(run.id)  # type: ignore[arg-type]
+    name, n_iv, open_iv = (facts or run_facts(s, [rid]))[rid]
     data = run.model_dump(exclude={"trajectory", "score"})
     data.update(
-        mission_name=mission.name if mission else "",
+        mission_name=name,
         interventions=n_iv,
         intervention_active=open_iv > 0,
         score=ScoreOut.model_validate(run.score) if run.score else None,
         has_recording=bool(run.recording_path and Path(run.recording_path).is_file()),
     )
-    sup = manager.get(int(run.id)) if manager is not None and run.id is not None else None
+    sup = manager.get(rid) if manager is not None else None
     if sup is not None and run.status in ACTIVE_STATUSES:
         data.update(
             status=sup.status,

@@ -7,6 +7,7 @@ from pathlib import Path
 
 from fastapi import APIRouter, HTTPException, Query, Request, Response, status
 from fastapi.responses import FileResponse
+from sqlalchemy.orm import defer
 from sqlmodel import select
 
 from backend.deps import ManagerDep, Read, SessionDep, SettingsDep, Write
@@ -15,7 +16,7 @@ from backend.schemas import EventOut, InterventionOut, Message, RunCreate, RunOu
 from backend.services.missions import from_row
 from backend.services.run_manager import RunOptions, RunStateError
 from backend.services.scoring import run_score
-from backend.views import mission_origin, run_out
+from backend.views import mission_origin, run_facts, run_out
 
 router = APIRouter(prefix="/api/runs", tags=["runs"])
 _404 = {404: {"model": Message}}
@@ -98,7 +99,9 @@ def list_runs(
         q = q.where(Run.status == status_)
     if mission_id is not None:
         q = q.where(Run.mission_id == mission_id)
-    return [run_out(s, r, manager) for r in s.exec(q).all()]
+    rows = s.exec(q.options(defer(Run.trajectory))).all()  # type: ignore[arg-type]
+    facts = run_facts(s, [int(r.id) for r in rows])  # type: ignore[arg-type]
+    return [run_out(s, r, manager, facts) for r in rows]
 
 
 @router.get("/{run_id}", response_model=RunOut, dependencies=[Read], responses=_404)

@@ -139,6 +139,7 @@ class RunSupervisor:
         self._stop = threading.Event()
         self._operator_done = threading.Event()
         self._last_live = 0.0
+        self._last_persist = time.monotonic()
         self._last_tel = 0.0
         self.recorder: Any = None
         #: cycles waiting for the media thread (recording + live frames); full = drop, never wait
@@ -344,8 +345,8 @@ class RunSupervisor:
             self.rover.stop_now()
             self._finish("failed", "supervisor error (see the server log)")
         finally:
+            self.m._finished(self)  # free the rover before anyone waiting on done is told the run ended
             self.done.set()
-            self.m._finished(self)
 
     async def _main(self) -> None:
         self.loop = asyncio.get_running_loop()
@@ -423,6 +424,10 @@ class RunSupervisor:
         with contextlib.suppress(Exception):
             if hasattr(model, "aclose"):
                 await model.aclose()
+        # a second stop after the navigator's own: a drive command still in flight (a jittery link can deliver
+        # it after the stop) or a lost stop must not leave the rover driving once the run has ended
+        await asyncio.sleep(0.3)
+        await asyncio.to_thread(stop_url, prep.url)
         self._finish(*final)
 
     def _absorb(self, result: RunResult) -> None:
@@ -536,6 +541,9 @@ class RunSupervisor:
         if nav is None:
             return
         now = time.monotonic()
+        if now - self._last_persist >= 10.0:  # a crash then loses at most this much time and trajectory
+            self._last_persist = now
+            self._persist_progress(nav)
         live = self.m.hub.watchers(self.run_id) > 0
         if live and now - self._last_tel >= 0.2:
             self._last_tel = now
@@ -547,6 +555,19 @@ class RunSupervisor:
             self.media.put_nowait((t, info, nav, frames))
         except queue.Full:
             self.media_dropped += 1
+
+    def _persist_progress(self, nav: Navigator) -> None:
+        run_id, elapsed = self.run_id, round(self.elapsed_s, 2)
+        points = list(nav.result.trajectory)
+
+        def write(s: Any) -> None:
+            run = s.get(Run, run_id)
+            if run is not None and run.status in ACTIVE_STATUSES:
+                run.elapsed_s = elapsed
+                run.trajectory = (self.trajectory + self.segment_trajectory(nav, points))[-4000:]
+                s.add(run)
+
+        self.m.writer.submit(write)
 
     def _media_main(self) -> None:
         """Media thread: Rerun logging and JPEG encoding of the live camera / BEV frames."""

@@ -10,9 +10,26 @@ import argparse
 import json
 from pathlib import Path
 
+BUILTIN = ["planner", "bev", "sim", "perception"]
+
+
+def plugin_benchmarks() -> dict[str, str]:
+    """``genie.benchmarks`` entry points (name -> module), e.g. ``server`` from the mission-control package.
+
+    A plugin module has ``run(out_dir, repeats=...) -> dict``: it prints its own table and may write PNGs
+    into ``out_dir``; ``genie bench`` writes the returned figures to ``bench_<name>.json``. Not part of ``all``.
+    """
+    from importlib.metadata import entry_points
+
+    return {ep.name: ep.value for ep in entry_points(group="genie.benchmarks") if ep.name not in BUILTIN}
+
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("what", choices=["planner", "bev", "sim", "perception", "all"], help="which benchmark")
+    plugins = list(plugin_benchmarks())
+    extra = f"; also: {', '.join(plugins)}" if plugins else ""
+    parser.add_argument(
+        "what", choices=[*BUILTIN, "all", *plugins], help=f"which benchmark (all = {', '.join(BUILTIN)}{extra})"
+    )
     parser.add_argument("--out", type=Path, default=Path("out/bench"), help="folder for JSON and PNG")
     parser.add_argument("--maps", type=int, default=60, help="planner: number of synthetic maps")
     parser.add_argument("--repeats", type=int, default=5, help="timed runs per map / frame batch")
@@ -165,9 +182,22 @@ def _plot(name: str, result: dict, path: Path) -> None:
     plt.close(fig)
 
 
+def _plugin(name: str, args: argparse.Namespace) -> int:
+    import importlib
+
+    module = importlib.import_module(plugin_benchmarks()[name])
+    result = module.run(args.out, repeats=args.repeats)
+    path = args.out / f"bench_{name}.json"
+    path.write_text(json.dumps(result, indent=2, default=str))
+    print(f"wrote {path}" + (f" and {result['plot']}" if result.get("plot") else ""))
+    return 0
+
+
 def run(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
-    todo = ["planner", "bev", "sim", "perception"] if args.what == "all" else [args.what]
+    if args.what not in BUILTIN and args.what != "all":
+        return _plugin(args.what, args)
+    todo = BUILTIN if args.what == "all" else [args.what]
     runners = {"planner": _planner, "bev": _bev, "sim": _sim, "perception": _perception}
     for name in todo:
         result = runners[name](args)

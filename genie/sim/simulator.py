@@ -396,7 +396,11 @@ class Simulator:
             if self.rng.random() < self.scenario.link.loss:
                 self.counters.commands_lost += 1
             else:
-                self.pending.append((self.t + self._latency(), c))
+                # the SDK's link to the rover is an ordered channel: jitter delays, never reorders
+                arrival = self.t + self._latency()
+                if self.pending:
+                    arrival = max(arrival, self.pending[-1][0])
+                self.pending.append((arrival, c))
             return {"message": "Command sent successfully"}
 
     def data(self) -> dict:
