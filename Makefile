@@ -30,6 +30,7 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	.venv/bin/genie bench all --out out/bench
+	.venv/bin/genie bench server --out out/bench
 
 clean:
 	rm -rf .venv out .pytest_cache .ruff_cache

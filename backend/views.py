@@ -96,6 +96,7 @@ def run_out(
             reason=sup.reason,
             elapsed_s=round(sup.elapsed_s, 2),
             checkpoints_reached=len(sup.reached_times),
+            started_at=run.started_at or sup.started_at,
             intervention_active=sup.intervention_id is not None,
             score=ScoreOut.model_validate(sup.score()),
         )

@@ -126,6 +126,7 @@ class RunSupervisor:
         self.status = "starting"
         self.reason = ""
         self.pause_reason: str | None = None
+        self.started_at: dt.datetime | None = None
         self.intervention_id: int | None = None
         self.teleop: tuple[float, float, float] | None = None  #: (linear, angular, monotonic time)
         self.reached_times: list[float] = []
@@ -175,13 +176,25 @@ class RunSupervisor:
             return
         self.pause_reason = reason
         nav = self.nav
-        if nav is not None and self.intervention_id is None:
+        if reason == "e-stop":  # overrides everything, teleop of an active intervention included
+            self.teleop = None
+            if nav is not None:
+                self._call(lambda: nav.hold("e-stop"))
+        elif nav is not None and self.intervention_id is None:
             self._call(lambda: nav.hold(reason))
         self._set_status("paused", reason)
 
     def resume(self) -> None:
         if self.status != "paused":
             raise RunStateError(f"run {self.run_id} is {self.status}, not paused")
+        if self.pause_reason == "e-stop" and self.intervention_id is not None:
+            # clear the e-stop; the intervention goes on (teleop allowed again), the navigator still holds
+            self.pause_reason = None
+            nav = self.nav
+            if nav is not None:
+                self._call(lambda: nav.hold("intervention", self._teleop_command))
+            self._set_status("paused", "intervention")
+            return
         if self.intervention_id is not None:
             raise RunStateError("an intervention is active: end it first")
         if self.pause_reason == "link_lost":
@@ -216,10 +229,12 @@ class RunSupervisor:
         self.teleop = None
         self._operator_done.clear()
         nav = self.nav
+        estop = self.pause_reason == "e-stop"
         if nav is not None:
-            self._call(lambda: nav.hold("intervention", self._teleop_command))
+            if not estop:
+                self._call(lambda: nav.hold("intervention", self._teleop_command))
             self._mirror("intervention_start")
-        self._set_status("paused", "intervention")
+        self._set_status("paused", "e-stop" if estop else "intervention")
         self._publish_score()
 
     def end_intervention(self) -> None:
@@ -242,11 +257,13 @@ class RunSupervisor:
     def set_teleop(self, linear: float, angular: float) -> None:
         if self.intervention_id is None:
             raise RunStateError("teleop needs an active intervention")
+        if self.pause_reason == "e-stop":
+            raise RunStateError("the e-stop is on: resume the run to teleop again")
         self.teleop = (max(-1.0, min(1.0, linear)), max(-1.0, min(1.0, angular)), time.monotonic())
 
     def _teleop_command(self) -> Command | None:
         tp = self.teleop
-        if tp is None or time.monotonic() - tp[2] > self.opts.teleop_deadman_s:
+        if self.pause_reason == "e-stop" or tp is None or time.monotonic() - tp[2] > self.opts.teleop_deadman_s:
             return None  # dead man: a stop
         return Command(tp[0], tp[1], "teleop")
 
@@ -271,6 +288,8 @@ class RunSupervisor:
 
     def _set_status(self, status: str, reason: str) -> None:
         self.status, self.reason = status, reason
+        if status == "running" and self.started_at is None:
+            self.started_at = utcnow()
         run_id = self.run_id
 
         def write(s: Any) -> None:
@@ -278,8 +297,8 @@ class RunSupervisor:
             if run is None:
                 return
             run.status, run.reason = status, reason
-            if status == "running" and run.started_at is None:
-                run.started_at = utcnow()
+            if self.started_at is not None and run.started_at is None:
+                run.started_at = self.started_at
             s.add(run)
 
         self.m.writer.submit(write)
