@@ -415,8 +415,10 @@ class Navigator:
     def rover_now(self) -> float:
         return self.clock.now() + (self.rover_offset or 0.0)
 
-    async def _io(self, coro: Awaitable) -> Any:
-        """One rover request; transport failures and 5xx count toward the lost-link limit."""
+    async def _io(self, coro: Awaitable, proves_alive: bool = True) -> Any:
+        """One rover request; transport failures and 5xx count toward the lost-link limit. An answer
+        refreshes the link only when it ``proves_alive``: an SDK keeps answering (cached telemetry, 503
+        for frames) while its robot is gone, so telemetry and frames count only when they are new."""
         try:
             out = await coro
         except MissionNotStarted:
@@ -427,13 +429,17 @@ class Navigator:
             if exc.status >= 500 or exc.status == 0:
                 return None
             raise
-        self.last_ok = self.clock.now()
+        if proves_alive:
+            self.last_ok = self.clock.now()
         return out
 
     async def _poll_telemetry(self) -> None:
-        tel: Telemetry | None = await self._io(self.rover.telemetry())
+        tel: Telemetry | None = await self._io(self.rover.telemetry(), proves_alive=False)
         if tel is None:
             return
+        prev = self.last_telemetry
+        if tel.timestamp is None or prev is None or tel.timestamp != prev.timestamp:
+            self.last_ok = self.clock.now()
         self.last_telemetry = tel
         if tel.timestamp is not None:
             self.rover_offset = float(tel.timestamp) - self.clock.now()
@@ -460,11 +466,12 @@ class Navigator:
             )
 
     async def _poll_frame(self) -> Frame | None:
-        frame: Frame | None = await self._io(self.rover.frame())
+        frame: Frame | None = await self._io(self.rover.frame(), proves_alive=False)
         if frame is None:
             return None
         if self.last_frame_ts is not None and frame.timestamp <= self.last_frame_ts:
             return None
+        self.last_ok = self.clock.now()
         self.last_frame_ts = frame.timestamp
         self.last_new_frame = self.clock.now()
         self.result.frames += 1
@@ -473,7 +480,7 @@ class Navigator:
     async def _send(self, cmd: Command) -> None:
         self.cmd = cmd
         self.loc.command_hint(cmd.linear, cmd.angular)
-        await self._io(self.rover.control(cmd.linear, cmd.angular, self.cfg.lamp))
+        await self._io(self.rover.control(cmd.linear, cmd.angular, self.cfg.lamp), proves_alive=False)
         self.result.commands_sent += 1
         self.last_sent = cmd
 
