@@ -371,7 +371,10 @@ def test_hold_with_override_passes_teleop_through_and_falls_back_to_stop():
 
 
 def test_start_index_resumes_a_mission_file_run_after_the_reached_checkpoints():
-    targets = [Target(1, *ORIGIN.to_latlon(0.0, 60.0), radius_m=3.0), Target(2, *ORIGIN.to_latlon(0.0, 8.0), radius_m=3.0)]
+    targets = [
+        Target(1, *ORIGIN.to_latlon(0.0, 60.0), radius_m=3.0),
+        Target(2, *ORIGIN.to_latlon(0.0, 8.0), radius_m=3.0),
+    ]
     clock = FakeClock()
     rover = FakeRover(clock, gated=False, sdk_mission=False)
     cfg = NavigatorConfig(time_limit_s=60)
