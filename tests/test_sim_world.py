@@ -149,6 +149,20 @@ def test_bundled_scenarios_validate_and_rise_in_difficulty():
     assert any(s.environment.weather == "rain" for s in scs)
 
 
+def test_bundled_scenarios_start_on_drivable_ground():
+    # 02_park_dead_end used to put a random puddle on its start node: the robot began on undrivable
+    # ground (ground truth marks nothing reachable) and every strategy was stuck within a minute
+    from genie.sim.simulator import build_world
+
+    for name, path in bundled().items():
+        world = build_world(load_scenario(path))
+        sx, sy = world.start_xy
+        yy, xx = np.mgrid[-0.6:0.61:0.1, -0.6:0.61:0.1]  # the robot's footprint and a little more
+        near = np.hypot(xx, yy) <= 0.6
+        mats = world.material_at(sx + xx[near], sy + yy[near])
+        assert M.DRIVABLE[mats].all(), (name, sorted({M.MATERIALS[m].name for m in mats[~M.DRIVABLE[mats]]}))
+
+
 def test_scenario_errors_name_the_field(tmp_path):
     with pytest.raises(ScenarioError, match=r"world\.colour: unknown field"):
         parse_scenario({"world": {"colour": "red"}})

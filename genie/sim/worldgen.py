@@ -505,6 +505,16 @@ def _clear_route_start(world: World, graph: Graph, waypoints: list[int]) -> None
             np.array([k == "building" for k in b.kind])
         )
         b.data, b.rgb, b.kind = b.data[keep], b.rgb[keep], [k for k, f in zip(b.kind, keep, strict=True) if f]
+    # nor on a puddle (a random puddle spot can be the start node itself): the first path's surface there
+    start = waypoints[0]
+    surface = next((m for i, j, _w, m, _pts in graph.edges if start in (i, j)), None)
+    if surface is not None:
+        r, res = 3.0, world.resolution_m
+        (iy0, ix0), (iy1, ix1) = world.cell(sx - r, sy - r), world.cell(sx + r, sy + r)
+        yy, xx = np.mgrid[int(iy0) : int(iy1) + 1, int(ix0) : int(ix1) + 1]
+        near = np.hypot(world.x0 + (xx + 0.5) * res - sx, world.y0 + (yy + 0.5) * res - sy) <= r
+        patch = world.material[int(iy0) : int(iy1) + 1, int(ix0) : int(ix1) + 1]
+        patch[near & (patch == M.PUDDLE)] = surface
 
 
 def cast_shadows(world: World, sun_azimuth_rad: float, sun_elevation_rad: float, strength: float = 1.0) -> np.ndarray:
