@@ -198,7 +198,7 @@ def run_trajectory(run_id: int, s: SessionDep, manager: ManagerDep) -> dict:
     if sup is not None:
         pts = list(sup.trajectory)
         nav = sup.nav
-        if nav is not None and sup.segment_t0 is not None:
+        if nav is not None and sup.nav_running:
             pts += sup.segment_trajectory(nav, list(nav.result.trajectory))
         return {"points": pts}
     return {"points": run.trajectory or []}

@@ -133,6 +133,7 @@ class RunSupervisor:
         self.elapsed_before = 0.0
         self.segment_t0: float | None = None
         self.segment_offset = 0.0  #: run time at which the current navigator segment started
+        self.nav_running = False  #: a navigator segment is driving (its trajectory is not absorbed yet)
         self.interventions = 0
         self.flipped = False
         self.trajectory: list[list[float]] = []
@@ -424,9 +425,11 @@ class RunSupervisor:
                 self._set_status("running" if self.pause_reason is None else "paused", self.pause_reason or "")
             self.segment_t0 = time.monotonic()
             self.segment_offset = self.elapsed_before
+            self.nav_running = True
             try:
                 result = await nav.run()
             finally:
+                self.nav_running = False
                 self.elapsed_before += time.monotonic() - self.segment_t0
                 self.segment_t0 = None
                 await rover.aclose()
@@ -477,6 +480,14 @@ class RunSupervisor:
     async def _link_lost(self, url: str, result: RunResult) -> None:
         """Pause: keep sending stops until the rover takes one, then wait for the operator to resume."""
         self._link_back = False
+        self.segment_t0 = time.monotonic()  # the run's clock (ERC time) keeps going while the link is down
+        try:
+            await self._link_lost_wait(url, result)
+        finally:
+            self.elapsed_before += time.monotonic() - self.segment_t0
+            self.segment_t0 = None
+
+    async def _link_lost_wait(self, url: str, result: RunResult) -> None:
         self.pause_reason = "link_lost"
         self._resume.clear()
         self._set_status("paused", "link_lost")
