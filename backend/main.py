@@ -11,7 +11,6 @@ import asyncio
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
-from pathlib import Path
 
 from fastapi import FastAPI, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
@@ -150,7 +149,3 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
         return FileResponse(page, headers={"Cache-Control": "no-cache"})
 
     return app
-
-
-def frontend_dir() -> Path:
-    return FRONTEND

@@ -111,6 +111,11 @@ class NavigatorConfig:
     align_goal_rad: float = math.radians(70.0)
     align_goal_done_rad: float = math.radians(20.0)
 
+    def bev_projector(self, profile: RobotProfile) -> BevProjector:
+        """The projector for this config's BEV grid and image size (the navigator's, and its recordings')."""
+        w, h = self.bev_image_size
+        return BevProjector(profile.camera.scaled(w, h), profile.mount, self.bev_grid)
+
 
 @dataclass
 class RunResult:
@@ -230,8 +235,7 @@ class Navigator:
         self.planner = planner or Planner(self.cfg.planner)
         self.on_event, self.on_cycle, self.on_intervention = on_event, on_cycle, on_intervention
         self.vlm = vlm
-        w, h = self.cfg.bev_image_size
-        self.projector = BevProjector(profile.camera.scaled(w, h), profile.mount, self.cfg.bev_grid)
+        self.projector = self.cfg.bev_projector(profile)
         self.loc = Localizer(
             None, self.cfg.localization, OdometryConfig.for_profile(profile.name, profile.footprint_width_m)
         )

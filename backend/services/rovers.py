@@ -114,12 +114,6 @@ class SimRover(RoverSlot):
         self._sim.warm()
         return Prepared(self._server.url, self._sim.profile, sc.name, 1 if _is_dark(sc) else None)
 
-    def scenario_origin(self, name: str | None) -> tuple[float, float]:
-        from genie.commands.sim import resolve_scenario
-
-        sc = resolve_scenario(name or self.default_scenario)
-        return sc.world.origin.lat, sc.world.origin.lon
-
     def close(self) -> None:
         with self._lock:
             if self._server is not None:

@@ -139,7 +139,6 @@ class RunSupervisor:
         self.trajectory: list[list[float]] = []
         self._resume = threading.Event()
         self._stop = threading.Event()
-        self._operator_done = threading.Event()
         self._last_live = 0.0
         self._last_persist = time.monotonic()
         self._last_tel = 0.0
@@ -215,7 +214,6 @@ class RunSupervisor:
             raise RunStateError(f"run {self.run_id} already ended ({self.status})")
         self._stop.set()
         self._resume.set()
-        self._operator_done.set()
         nav = self.nav
         if nav is not None:
             self._call(nav.cancel)
@@ -228,7 +226,6 @@ class RunSupervisor:
         self.intervention_id = intervention_id
         self.interventions += 1
         self.teleop = None
-        self._operator_done.clear()
         nav = self.nav
         estop = self.pause_reason == "e-stop"
         if nav is not None:
@@ -246,7 +243,6 @@ class RunSupervisor:
         nav = self.nav
         if nav is not None:
             self._mirror("intervention_end")
-        self._operator_done.set()
         if self.pause_reason is None and nav is not None:
             self._call(nav.release)
             self._set_status("running", "")
@@ -397,7 +393,7 @@ class RunSupervisor:
         targets = [
             Target(c.sequence, c.latitude, c.longitude, mission.radius_for(c), c.name) for c in mission.checkpoints
         ]
-        self.recorder = self.m.make_recorder(self.run_id, prep)
+        self.recorder = self.m.make_recorder(self.run_id, cfg.bev_projector(prep.profile))
         self.event("run_start", {"rover": self.rover.id, "url": prep.url, "scenario": prep.scenario})
         final: tuple[str, str] | None = None
         while final is None:
@@ -698,9 +694,7 @@ class RunSupervisor:
             run.score, run.checkpoints_reached, run.elapsed_s, run.flipped = score, reached, elapsed, flipped
             run.trajectory, run.recording_path = traj, rec_path
             s.add(run)
-            for iv in s.exec(select(Intervention).where(Intervention.run_id == run_id, Intervention.ended_at == None)):  # noqa: E711
-                iv.ended_at, iv.note = utcnow(), (iv.note + " (closed when the run ended)").strip()
-                s.add(iv)
+            close_open_interventions(s, run_id, "closed when the run ended")
 
         self.m.writer.submit(write)
         self.event("run_finished", {"status": status, "reason": reason, "score": score["score"]})
@@ -739,12 +733,11 @@ class RunManager:
         self.rerun = rerun
         self._lock = threading.Lock()
 
-    def make_recorder(self, run_id: int, prep: Any) -> Any:
+    def make_recorder(self, run_id: int, projector: Any) -> Any:
         from genie.recording import make_recorder
 
-        nav_proj = _projector_for(prep.profile)
         path = self.data_dir / "runs" / str(run_id) / "run.rrd"
-        rec = make_recorder(path, nav_proj)
+        rec = make_recorder(path, projector)
         if self.rerun is not None:
             with contextlib.suppress(Exception):
                 self.rerun.attach(rec, run_id)
@@ -803,12 +796,11 @@ class RunManager:
                 slot.close()
 
 
-def _projector_for(profile: Any) -> Any:
-    from genie.bev import BevProjector
-
-    cfg = NavigatorConfig()
-    w, h = cfg.bev_image_size
-    return BevProjector(profile.camera.scaled(w, h), profile.mount, cfg.bev_grid)
+def close_open_interventions(s: Any, run_id: int, why: str) -> None:
+    """An intervention still open when its run ends (or the server died) ends now, saying why."""
+    for iv in s.exec(select(Intervention).where(Intervention.run_id == run_id, Intervention.ended_at == None)):  # noqa: E711
+        iv.ended_at, iv.note = utcnow(), (iv.note + f" ({why})").strip()
+        s.add(iv)
 
 
 def mark_interrupted(engine: Engine, stop: Callable[[str | None], bool]) -> list[int]:
@@ -828,8 +820,6 @@ def mark_interrupted(engine: Engine, stop: Callable[[str | None], bool]) -> list
                     data={"stop_sent": delivered, "rover": run.rover},
                 )
             )
-            for iv in s.exec(select(Intervention).where(Intervention.run_id == run.id, Intervention.ended_at == None)):  # noqa: E711
-                iv.ended_at, iv.note = utcnow(), (iv.note + " (closed: server restart)").strip()
-                s.add(iv)
+            close_open_interventions(s, int(run.id), "closed: server restart")  # type: ignore[arg-type]
             ids.append(int(run.id))
     return ids

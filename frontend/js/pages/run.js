@@ -19,30 +19,38 @@ let map = null;
 let teleop = null;
 let visible = false;
 
+/** What one run's page knows; reset to this when another run is opened. */
+function runState(runId) {
+  return {
+    id: runId,
+    run: null,
+    mission: null,
+    score: null,
+    events: new Map(), // id -> event
+    trajectory: [],
+    gps: [],
+    pose: null,
+    telemetry: null,
+    telemetryAt: 0,
+    plan: null,
+    plans: 0,
+    frames: { [FRAME_CAMERA]: 0, [FRAME_BEV]: 0 },
+    frameAt: { [FRAME_CAMERA]: 0, [FRAME_BEV]: 0 },
+    controlAcks: 0,
+    teleopAccepted: 0,
+    teleopRejected: 0,
+    viewerOpen: false,
+  };
+}
+
+// connection and teleop bookkeeping outlive a reset (the sockets are closed and reopened separately)
 const S = {
-  id: null,
-  run: null,
-  mission: null,
-  score: null,
-  events: new Map(), // id -> event
-  trajectory: [],
-  gps: [],
-  pose: null,
-  telemetry: null,
-  telemetryAt: 0,
-  plan: null,
-  plans: 0,
-  frames: { [FRAME_CAMERA]: 0, [FRAME_BEV]: 0 },
-  frameAt: { [FRAME_CAMERA]: 0, [FRAME_BEV]: 0 },
+  ...runState(null),
   urls: { [FRAME_CAMERA]: null, [FRAME_BEV]: null },
   live: null,
   control: null,
-  controlAcks: 0,
   teleopInFlight: false,
   teleopPending: null,
-  teleopAccepted: 0,
-  teleopRejected: 0,
-  viewerOpen: false,
 };
 
 export function init(appCtx) {
@@ -167,26 +175,7 @@ function teardown() {
 }
 
 function reset(runId) {
-  Object.assign(S, {
-    id: runId,
-    run: null,
-    mission: null,
-    score: null,
-    events: new Map(),
-    trajectory: [],
-    gps: [],
-    pose: null,
-    telemetry: null,
-    telemetryAt: 0,
-    plan: null,
-    plans: 0,
-    frames: { [FRAME_CAMERA]: 0, [FRAME_BEV]: 0 },
-    frameAt: { [FRAME_CAMERA]: 0, [FRAME_BEV]: 0 },
-    controlAcks: 0,
-    teleopAccepted: 0,
-    teleopRejected: 0,
-    viewerOpen: false,
-  });
+  Object.assign(S, runState(runId));
   $("#run-title").textContent = `Run ${runId}`;
   $("#run-status").textContent = "…";
   $("#run-elapsed").textContent = "";
