@@ -48,6 +48,7 @@ from genie.localization import LocalizationConfig, Localizer, OdometryConfig, Po
 from genie.planning import Plan, Planner, PlannerConfig
 from genie.recovery import LocalMap, RecoveryConfig, RecoveryPlanner, StuckDetector
 from genie.robots import RobotProfile
+from genie.route_planner import Route, RouteConfig, RoutePlanner
 from genie.rover.base import Frame, MissionNotStarted, Rover, RoverError, RoverUnavailable, Telemetry
 
 STATUSES = ("completed", "timeout", "cancelled", "error", "lost_link", "stale_frames", "stuck", "flipped")
@@ -85,7 +86,12 @@ class NavigatorConfig:
     planner: PlannerConfig = field(default_factory=PlannerConfig)
     recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
     localization: LocalizationConfig = field(default_factory=LocalizationConfig)
+    route: RouteConfig = field(default_factory=RouteConfig)
     tick_s: float = 0.1  #: command streaming period (~10 Hz)
+    #: telemetry and frames are polled every other tick (the SDK has new telemetry at < 10 Hz and frames
+    #: at 3–5 fps; asking for them every tick only loads the rover's link). Commands go out every tick.
+    telemetry_poll_s: float = 0.15
+    frame_poll_s: float = 0.15
     bev_grid: GridSpec = field(default_factory=lambda: GridSpec(120, 120, 8.0 / 120))
     #: traversability is resized to this (w, h) before the BEV projection (the projector is built for it)
     bev_image_size: tuple[int, int] = (256, 144)
@@ -243,6 +249,7 @@ class Navigator:
         self.pursuit = ContinuousController(self.cfg.control)
         self.stuck = StuckDetector(self.cfg.recovery)
         self.recovery = RecoveryPlanner(self.cfg.recovery)
+        self.router = RoutePlanner(self.cfg.route)
         self.map: LocalMap | None = None
         self.result = RunResult()
         self._cancel = asyncio.Event()
@@ -324,6 +331,9 @@ class Navigator:
         self.rec: dict | None = None
         self.subgoal: tuple[float, float] | None = None
         self.subgoal_until = 0.0
+        self.route: Route | None = None  #: to the current checkpoint over the remembered map
+        self.route_t = -math.inf
+        self._telemetry_polled = self._frame_polled = -math.inf
         self.recent_frames: deque = deque(maxlen=3)
         self._cycle_ms: list[float] = []
         self._last_xy: tuple[float, float] | None = None
@@ -382,11 +392,16 @@ class Navigator:
             if cfg.time_limit_s is not None and elapsed > cfg.time_limit_s:
                 r.status, r.message = "timeout", f"time limit {cfg.time_limit_s:g} s reached"
                 return
-            await self._poll_telemetry()
+            if tick_start - self._telemetry_polled >= cfg.telemetry_poll_s:
+                self._telemetry_polled = tick_start
+                await self._poll_telemetry()
             if r.flipped:
                 r.status, r.message = "flipped", "the IMU says the robot is on its side or back"
                 return
-            frame = await self._poll_frame()
+            frame = None
+            if tick_start - self._frame_polled >= cfg.frame_poll_s:
+                self._frame_polled = tick_start
+                frame = await self._poll_frame()
             if frame is not None:
                 await self._perceive(frame)
             now = self.clock.now()
@@ -550,6 +565,7 @@ class Navigator:
             odom, pose = at
             assert self.map is not None
             self.map.fuse(bev, self.cfg.bev_grid, pose)
+            self._update_route()
             bev_plan = self.map.apply_memory(bev, self.cfg.bev_grid, pose)
             goal_world = self._goal_world()
             if goal_world is not None:
@@ -598,9 +614,37 @@ class Navigator:
         return float(e), float(n)
 
     def _goal_world(self) -> tuple[float, float] | None:
+        """Where the BEV planner aims: a recovery subgoal, else a point along the route, else the checkpoint."""
         if self.subgoal is not None:
             return self.subgoal
-        return self._target_world(self.index)
+        target, pose = self._target_world(self.index), self.loc.pose
+        if self.route is None or target is None or pose is None:
+            return target
+        look = self.cfg.route.lookahead_m
+        if math.hypot(target[0] - pose.east_m, target[1] - pose.north_m) <= look:
+            return target
+        return self.route.ahead_of((pose.east_m, pose.north_m), look)
+
+    def _update_route(self) -> None:
+        """Replan the route to the checkpoint on the remembered map (at most every ``route.replan_s``)."""
+        rc, pose, target = self.cfg.route, self.loc.pose, self._target_world(self.index)
+        now = self.clock.now()
+        if not rc.enabled or pose is None or target is None or self.map is None or now - self.route_t < rc.replan_s:
+            return
+        self.route_t = now
+        here = (pose.east_m, pose.north_m)
+        before = self.route.remaining_m(here) if self.route is not None else None
+        self.route = self.router.plan(self.map, here, target)
+        if self.route is not None and before is not None and self.route.length_m > before + 3.0:
+            # the map learnt that the way was longer (a blocked path, a dead end): progress counts from here
+            self.stuck.rebase(self.route.length_m)
+
+    def goal_distance(self) -> float | None:
+        """Distance still to go: along the route when there is one, else straight to the checkpoint."""
+        pose = self.loc.pose
+        if self.route is not None and pose is not None:
+            return self.route.remaining_m((pose.east_m, pose.north_m))
+        return self.target_distance()
 
     def _radius(self) -> float:
         t = self.targets[self.index]
@@ -670,6 +714,7 @@ class Navigator:
         self.stuck.reset(self.clock.now())
         self.recovery.resolved()
         self.subgoal, self.rec = None, None
+        self.route, self.route_t = None, -math.inf
         self.sng.reset()
         self._event("checkpoint_reached", sequence=t.sequence, **info)
 
@@ -691,7 +736,7 @@ class Navigator:
                 self.subgoal = None
         if self.rec is not None:
             return await self._recover(pose)
-        reason = self.stuck.check(now, self.target_distance())
+        reason = self.stuck.check(now, self.goal_distance())
         if reason is not None:
             behaviour = self.recovery.next_behaviour(pose.east_m, pose.north_m, reason)
             self.result.recoveries += 1

@@ -63,6 +63,11 @@ class StuckDetector:
         self.best_t = now
         self.guard_times: deque[float] = deque()
 
+    def rebase(self, goal_dist_m: float) -> None:
+        """The way to the goal turned out longer than thought: measure progress from this distance
+        (the no-progress clock keeps running)."""
+        self.best_dist = goal_dist_m
+
     def on_plan(self, ok: bool) -> None:
         self.no_path = 0 if ok else self.no_path + 1
 
@@ -105,6 +110,11 @@ class LocalMap:
         iy = np.floor((np.asarray(y) - self.y0) / self.res).astype(np.int64)
         ok = (ix >= 0) & (ix < self.n) & (iy >= 0) & (iy < self.n)
         return np.clip(ix, 0, self.n - 1), np.clip(iy, 0, self.n - 1), ok
+
+    def cell(self, x: float, y: float) -> tuple[int, int]:
+        """(ix, iy) of a world point, clipped to the map."""
+        ix, iy, _ok = self._cells(np.array(x), np.array(y))
+        return int(ix), int(iy)
 
     def visit(self, x: float, y: float) -> None:
         if not self.trail or math.hypot(x - self.trail[-1][0], y - self.trail[-1][1]) > 0.5:

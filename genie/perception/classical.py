@@ -16,7 +16,10 @@ Features are smoothed before comparison so that the grain of asphalt or paving d
 region into speckle, and the seed statistics are robust (the farthest fifth of the seed pixels are
 dropped and the model refitted) so a seed that clips a kerb or grass edge still describes the path.
 The grown region is closed and its small holes are filled; the output is soft: ``>= 0.5`` inside the
-region (rising with similarity), ``< 0.5`` outside. It needs no weights, runs in a few ms at working
+region (rising with similarity), ``< 0.5`` outside. Pixels too dark to judge (at night, beyond the lamp's
+cone and in its fall-off at the image's lower corners) are NaN, "unknown", not "obstacle": the BEV
+leaves them unobserved and the planner treats them as unseen ground instead of a wall at the robot's
+feet. It needs no weights, runs in a few ms at working
 resolution, and is the default model when no SAM-TP checkpoint is configured (and a baseline in
 evaluation).
 """
@@ -47,6 +50,7 @@ class ClassicalConfig:
     trim: float = 0.2  # fraction of the seed pixels dropped as outliers before the refit
     close_px: int = 5  # morphological closing of the grown region at working resolution
     hole_frac: float = 0.02  # holes of the region smaller than this fraction of the image are filled
+    dark_l: float = 14.0  # outside the region, pixels darker than this (8-bit Lab L, blurred) are NaN; 0 = off
 
 
 class ClassicalTraversability:
@@ -88,7 +92,7 @@ class ClassicalTraversability:
         return mu, np.linalg.inv(cov)
 
     def similarity(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(similarity in [0,1], seed mask) at working resolution."""
+        """(similarity in [0,1], seed mask) at working resolution; pixels too dark to judge are NaN."""
         c = self.config
         h, w = rgb.shape[:2]
         ww = min(c.work_width, w)
@@ -103,8 +107,11 @@ class ClassicalTraversability:
         diff = (f - mu.astype(np.float32)).reshape(-1, f.shape[2])
         d2 = np.einsum("ni,ij,nj->n", diff, icov.astype(np.float32), diff).reshape(wh, ww)
         d = np.sqrt(np.maximum(d2, 0.0))
-        sim = 1.0 / (1.0 + np.exp(np.minimum(3.0 * (d - c.threshold) / c.threshold, 50.0)))
-        return sim.astype(np.float32), seed
+        sim = (1.0 / (1.0 + np.exp(np.minimum(3.0 * (d - c.threshold) / c.threshold, 50.0)))).astype(np.float32)
+        if c.dark_l > 0:
+            light = cv2.GaussianBlur(cv2.cvtColor(small, cv2.COLOR_RGB2LAB)[..., 0].astype(np.float32), (0, 0), 1.5)
+            sim[(light < c.dark_l) & ~seed] = np.nan
+        return sim, seed
 
     def _fill_small_holes(self, region: np.ndarray) -> np.ndarray:
         inv = (region == 0).astype(np.uint8)
@@ -122,7 +129,8 @@ class ClassicalTraversability:
         rgb = check_rgb(rgb)
         h, w = rgb.shape[:2]
         sim, seed = self.similarity(rgb)
-        cand = (sim >= 0.5).astype(np.uint8)
+        dark = np.isnan(sim)
+        cand = (np.nan_to_num(sim, nan=0.0) >= 0.5).astype(np.uint8)
         cand[seed] = 1
         _, labels = cv2.connectedComponents(cand, connectivity=4)
         keep = np.unique(labels[seed & (cand > 0)])
@@ -132,5 +140,6 @@ class ClassicalTraversability:
             region = cv2.morphologyEx(region, cv2.MORPH_CLOSE, k)
         if self.config.hole_frac > 0:
             region = self._fill_small_holes(region)
-        out = np.where(region > 0, 0.5 + 0.5 * sim, 0.45 * sim).astype(np.float32)
+        out = np.where(region > 0, 0.5 + 0.5 * np.nan_to_num(sim, nan=0.0), 0.45 * sim).astype(np.float32)
+        out[dark & (region == 0)] = np.nan
         return np.clip(cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR), 0.0, 1.0)

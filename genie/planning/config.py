@@ -59,6 +59,11 @@ class PlannerConfig:
     #: when at least this share of it is free (cost of the cut part: the maximum, e^alpha per point).
     #: The authors checked only the first 60 of 101 points and let the rest cross obstacles (defect 3).
     min_free_fraction: float = 0.55
+    #: points this close to the robot never block a path (our addition): the robot already stands there,
+    #: and one that has drifted to the edge of a path, or whose first metre is out of the camera's view
+    #: and filled from the grass beside it, must still find the way back. The collision guard watches
+    #: the near front on every frame regardless.
+    start_clearance_m: float = 0.35
 
     # --- fusion -------------------------------------------------------------------------------------
     top_k: int = 12  #: paths averaged into a branch's fused path

@@ -238,12 +238,14 @@ class World:
         return (M.DRIVABLE[self.material] & (self.blocked() == 0)).astype(np.uint8)
 
     def reachable_window(
-        self, x: float, y: float, radius_m: float, t: float, seed_radius_m: float = 0.2
+        self, x: float, y: float, radius_m: float, t: float, seed_radius_m: float = 0.45
     ) -> tuple[np.ndarray, int, int]:
         """Cells of drivable ground connected to the robot at (x, y) within a square window.
 
-        Connectivity is 4-neighbour (a diagonal chink between two blocked cells is not a way
-        through); pedestrians at time ``t`` block too. Returns (mask uint8, iy0, ix0) with the
+        "Connected to the robot" starts from every drivable cell within ``seed_radius_m`` of its centre,
+        so a robot with a wheel on the grass still reaches the path beside it. Connectivity is
+        4-neighbour (a diagonal chink between two blocked cells is not a way through); pedestrians at
+        time ``t`` block too. Returns (mask uint8, iy0, ix0) with the
         window's first cell, so world cell (iy, ix) is ``mask[iy - iy0, ix - ix0]``.
         """
         ny, nx = self.shape

@@ -1,0 +1,125 @@
+"""The route to the checkpoint over everything seen so far: a least-cost path on the persistent map.
+
+Why: the BEV planner sees 8 m. A checkpoint 100 m away across a lawn, behind a building or past the
+end of a path is a local minimum for any planner that only aims at the goal's bearing (the paper lost
+its one failed mission that way). Planning on :class:`genie.recovery.LocalMap` — traversability fused
+over every frame, the trail driven, dead ends marked by recovery — gives a route that follows the
+paths already seen, goes around what is known to be blocked, and crosses never-seen ground only at a
+price (optimism under uncertainty, as in D* Lite exploration: unknown ground is assumed passable until
+the camera says otherwise). The navigator hands a point a few metres along this route to the BEV planner
+as its goal; the BEV planner still chooses the branch and keeps the robot clear of what it sees now.
+
+The least-cost search is scikit-image's ``MCP_Geometric`` (Dijkstra on the 8-connected grid, compiled)
+over a window around the robot and the goal.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from genie.recovery import LocalMap
+
+
+@dataclass(frozen=True)
+class RouteConfig:
+    enabled: bool = True
+    replan_s: float = 1.0  #: plan at most this often (map changes slowly)
+    margin_m: float = 25.0  #: search window: the robot-goal box grown by this much
+    free_above: float = 0.6  #: fused traversability at or above this costs 1 per metre
+    blocked_below: float = 0.3  #: ... below this is impassable (between: up to ``marginal_cost``)
+    marginal_cost: float = 8.0
+    unknown_cost: float = 2.5  #: never-seen ground: passable, at this price per metre
+    lookahead_m: float = 5.0  #: the BEV planner's goal is this far along the route
+    trail_radius_m: float = 0.5  #: the trail driven is free whatever the camera said there
+
+
+@dataclass
+class Route:
+    path_xy: np.ndarray  #: (N, 2) ENU metres from the robot to the goal
+    length_m: float
+    unknown_fraction: float  #: share of the route over never-seen ground
+
+    def __post_init__(self) -> None:
+        seg = np.linalg.norm(np.diff(self.path_xy, axis=0), axis=1)
+        self._cum = np.concatenate([[0.0], np.cumsum(seg)])
+
+    def progress_of(self, xy: tuple[float, float]) -> float:
+        """Distance along the route of its point nearest to ``xy`` (the robot has moved since planning)."""
+        d = np.hypot(self.path_xy[:, 0] - xy[0], self.path_xy[:, 1] - xy[1])
+        return float(self._cum[int(np.argmin(d))])
+
+    def remaining_m(self, xy: tuple[float, float]) -> float:
+        """Route distance still to go from the route point nearest to ``xy``."""
+        return self.length_m - self.progress_of(xy)
+
+    def point_at(self, distance_m: float) -> tuple[float, float]:
+        """The route point ``distance_m`` along it (the goal itself when the route is shorter)."""
+        i = int(np.searchsorted(self._cum, distance_m))
+        if i >= len(self.path_xy):
+            return float(self.path_xy[-1, 0]), float(self.path_xy[-1, 1])
+        return float(self.path_xy[i, 0]), float(self.path_xy[i, 1])
+
+    def ahead_of(self, xy: tuple[float, float], lookahead_m: float) -> tuple[float, float]:
+        """The point ``lookahead_m`` further along the route than where ``xy`` is."""
+        return self.point_at(self.progress_of(xy) + lookahead_m)
+
+
+class RoutePlanner:
+    """``plan(map, start, goal)`` → :class:`Route` or None when the known map walls the goal off."""
+
+    def __init__(self, config: RouteConfig | None = None) -> None:
+        self.config = config or RouteConfig()
+
+    def cost_grid(self, m: LocalMap, window: tuple[int, int, int, int]) -> np.ndarray:
+        """Per-cell cost (per cell step) in the window; negative = impassable (skimage's convention)."""
+        c = self.config
+        iy0, iy1, ix0, ix1 = window
+        count = m.count[iy0:iy1, ix0:ix1]
+        seen = count > 0.5
+        trav = np.where(seen, m.trav_sum[iy0:iy1, ix0:ix1] / np.maximum(count, 1e-6), np.nan)
+        cost = np.full(count.shape, c.unknown_cost, np.float64)
+        t = np.where(seen, trav, 1.0)
+        ramp = np.clip((c.free_above - t) / (c.free_above - c.blocked_below), 0.0, 1.0)
+        cost[seen] = 1.0 + (c.marginal_cost - 1.0) * ramp[seen]
+        cost[seen & (t < c.blocked_below)] = -1.0
+        cost[m.dead[iy0:iy1, ix0:ix1]] = -1.0
+        cost[m.visits[iy0:iy1, ix0:ix1] > 0] = 1.0  # driven: free, whatever a frame said
+        return cost
+
+    def plan(self, m: LocalMap, start_xy: tuple[float, float], goal_xy: tuple[float, float]) -> Route | None:
+        from skimage.graph import MCP_Geometric
+
+        c = self.config
+        sx, sy = start_xy
+        gx, gy = goal_xy
+        lo_x, hi_x = min(sx, gx) - c.margin_m, max(sx, gx) + c.margin_m
+        lo_y, hi_y = min(sy, gy) - c.margin_m, max(sy, gy) + c.margin_m
+        ix0, iy0 = m.cell(lo_x, lo_y)
+        ix1, iy1 = m.cell(hi_x, hi_y)
+        ix1, iy1 = ix1 + 1, iy1 + 1
+        if ix1 - ix0 < 3 or iy1 - iy0 < 3:
+            return None
+        cost = self.cost_grid(m, (iy0, iy1, ix0, ix1))
+        six, siy = m.cell(sx, sy)
+        gix, giy = m.cell(gx, gy)
+        s, g = (siy - iy0, six - ix0), (giy - iy0, gix - ix0)
+        r = max(1, int(round(c.trail_radius_m / m.res)))
+        sl = (slice(max(0, s[0] - r), s[0] + r + 1), slice(max(0, s[1] - r), s[1] + r + 1))
+        cost[sl] = np.where(cost[sl] < 0, 1.0, cost[sl])  # the robot stands somewhere passable
+        if cost[g] < 0:
+            cost[g] = c.unknown_cost  # the checkpoint is a place to reach, whatever was seen near it
+        mcp = MCP_Geometric(cost, fully_connected=True)
+        costs, _ = mcp.find_costs([s], [g], find_all_ends=False)
+        if not math.isfinite(float(costs[g])):
+            return None
+        cells = np.asarray(mcp.traceback(g), float)
+        xy = np.stack([m.x0 + (cells[:, 1] + ix0 + 0.5) * m.res, m.y0 + (cells[:, 0] + iy0 + 0.5) * m.res], axis=1)
+        xy[0] = (sx, sy)
+        xy[-1] = (gx, gy)
+        length = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
+        on = cost[cells[:, 0].astype(int), cells[:, 1].astype(int)]
+        unknown = float(np.mean(np.isclose(on, c.unknown_cost)))
+        return Route(xy, length, unknown)

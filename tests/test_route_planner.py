@@ -1,0 +1,82 @@
+"""The route over the remembered map: around what is known to be blocked, along what is known to be free,
+through dead ends never, and None when the known map walls the goal off."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from genie.recovery import LocalMap
+from genie.route_planner import Route, RouteConfig, RoutePlanner
+
+
+def paint(m: LocalMap, x0: float, y0: float, x1: float, y1: float, value: float, weight: float = 3.0) -> None:
+    """Pretend the camera saw [x0, x1] × [y0, y1] with this traversability ``weight`` times."""
+    ix0, iy0 = m.cell(x0, y0)
+    ix1, iy1 = m.cell(x1, y1)
+    m.trav_sum[iy0 : iy1 + 1, ix0 : ix1 + 1] = value * weight
+    m.count[iy0 : iy1 + 1, ix0 : ix1 + 1] = weight
+
+
+def new_map() -> LocalMap:
+    return LocalMap(size_m=120.0, resolution_m=0.5)
+
+
+def test_open_ground_gives_the_straight_line():
+    route = RoutePlanner().plan(new_map(), (0.0, 0.0), (0.0, 30.0))
+    assert route is not None
+    assert math.isclose(route.length_m, 30.0, rel_tol=0.03)
+    assert route.unknown_fraction > 0.9
+    assert np.max(np.abs(route.path_xy[:, 0])) < 1.0
+
+
+def test_goes_around_a_seen_wall_through_its_gap():
+    m = new_map()
+    paint(m, -30.0, 10.0, 20.0, 11.0, 0.0)  # a wall across the way, open beyond x = 20
+    route = RoutePlanner().plan(m, (0.0, 0.0), (0.0, 30.0))
+    assert route is not None
+    assert route.length_m > 45.0  # out to the gap and back: much longer than the 30 m line
+    crossing = route.path_xy[np.argmin(np.abs(route.path_xy[:, 1] - 10.5))]
+    assert crossing[0] > 20.0  # it crosses the wall's line only past its end
+    # and never on a blocked cell
+    on_wall = (np.abs(route.path_xy[:, 1] - 10.5) < 0.5) & (route.path_xy[:, 0] < 20.0)
+    assert not on_wall.any()
+
+
+def test_prefers_a_seen_path_over_unknown_ground_for_a_modest_detour():
+    m = new_map()
+    # a known free path that bends out 6 m and back; everything else unseen
+    paint(m, -0.5, 0.0, 0.5, 8.0, 1.0)
+    paint(m, -0.5, 8.0, 6.5, 9.0, 1.0)
+    paint(m, 5.5, 8.0, 6.5, 22.0, 1.0)
+    paint(m, -0.5, 21.0, 6.5, 22.0, 1.0)
+    paint(m, -0.5, 21.0, 0.5, 30.0, 1.0)
+    route = RoutePlanner().plan(m, (0.0, 0.0), (0.0, 30.0))
+    assert route is not None
+    mid = route.path_xy[np.argmin(np.abs(route.path_xy[:, 1] - 15.0))]
+    assert mid[0] > 5.0  # along the known path, not straight through the unseen middle
+    assert route.unknown_fraction < 0.2
+    # a far more expensive unknown makes no difference; a cheap one takes the short cut
+    cheap = RoutePlanner(RouteConfig(unknown_cost=1.05)).plan(m, (0.0, 0.0), (0.0, 30.0))
+    assert cheap is not None and abs(cheap.path_xy[np.argmin(np.abs(cheap.path_xy[:, 1] - 15.0))][0]) < 1.0
+
+
+def test_dead_ends_are_impassable_and_the_trail_is_free():
+    m = new_map()
+    paint(m, -30.0, 10.0, 30.0, 11.0, 0.0)  # a seen wall the whole width of the window ...
+    m.mark_dead_end(40.0, 10.5, 8.0)  # ... and a dead end where it ends on the right
+    assert RoutePlanner(RouteConfig(margin_m=12.0)).plan(m, (0.0, 0.0), (0.0, 30.0)) is None
+    # having driven through the wall (the camera was wrong there) opens it
+    for y in np.arange(0.0, 14.0, 0.6):
+        m.visit(0.0, float(y))
+    route = RoutePlanner(RouteConfig(margin_m=12.0)).plan(m, (0.0, 0.0), (0.0, 30.0))
+    assert route is not None and route.length_m < 32.0
+
+
+def test_route_geometry_helpers():
+    r = Route(np.array([[0.0, 0.0], [0.0, 10.0], [10.0, 10.0]]), 20.0, 0.0)
+    assert r.progress_of((0.5, 9.0)) == 10.0
+    assert r.ahead_of((0.5, 9.0), 10.0) == (10.0, 10.0)
+    assert r.point_at(100.0) == (10.0, 10.0)
+    assert math.isclose(r.remaining_m((0.1, 0.1)), 20.0)
