@@ -40,3 +40,23 @@ def test_suite_writes_table_json_and_plot(tmp_path):
     assert json.loads((tmp_path / "missions.json").read_text())["rows"][0]["scenario"] == "short_campus"
     assert "| ground-truth | fusion | continuous |" in (tmp_path / "missions.md").read_text()
     assert (tmp_path / "missions.png").stat().st_size > 1000
+
+
+@pytest.mark.slow
+def test_suite_runs_cells_in_worker_processes_in_order_and_ablations_in_their_own_modes(tmp_path):
+    mission = parse_mission(SHORT, "yaml", "short.yaml")
+    out = evaluate_missions(
+        missions=[mission],
+        strategies=("fusion", "euclidean"),
+        controls=("continuous", "stop-and-go"),
+        ablation_controls=("continuous",),
+        perceptions=("classical",),
+        out_dir=tmp_path,
+        time_limit_s=8,
+        progress=False,
+        jobs=2,
+    )
+    got = [(r["strategy"], r["control"]) for r in out["rows"]]
+    assert got == [("fusion", "continuous"), ("fusion", "stop-and-go"), ("euclidean", "continuous")]
+    assert all(r["status"] in ("timeout", "completed") and r["time_s"] <= 9 for r in out["rows"])
+    assert len(json.loads((tmp_path / "missions.json").read_text())["rows"]) == 3

@@ -28,8 +28,12 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     missions = parser.add_argument_group("missions")
     missions.add_argument("--scenarios", nargs="*", help="bundled scenario names (default: all)")
     missions.add_argument("--seeds", type=int, nargs="*", help="world seeds (default: each scenario's own)")
-    missions.add_argument("--strategies", nargs="*", default=["fusion", "no_fusion", "euclidean"])
-    missions.add_argument("--controls", nargs="*", default=["continuous", "stop-and-go"])
+    missions.add_argument("--strategies", nargs="*", default=["fusion", "no_fusion", "kmeans_only", "euclidean"])
+    missions.add_argument("--controls", nargs="*", default=["continuous", "stop-and-go"], help="for fusion")
+    missions.add_argument(
+        "--ablation-controls", nargs="*", default=["continuous"], help="control modes for the other strategies"
+    )
+    missions.add_argument("--jobs", type=int, default=2, help="runs at once, one process each (default 2)")
     missions.add_argument("--perceptions", nargs="*", default=["classical"], help="classical, samtp, ground-truth")
     missions.add_argument("--time-limit", type=float, default=None, help="seconds of simulated time per run")
 
@@ -45,6 +49,8 @@ def _missions(args: argparse.Namespace) -> int:
         perceptions=args.perceptions,
         out_dir=args.out / "missions",
         time_limit_s=args.time_limit,
+        ablation_controls=args.ablation_controls,
+        jobs=args.jobs,
     )
     for path in result.get("files", {}).values():
         print(f"wrote {path}")

@@ -62,6 +62,11 @@ def _row(record: dict, config: dict) -> dict:
     }
 
 
+def _cell(mission: Mission, opts: RunOptions, config: dict) -> dict:
+    """One cell of the suite (a top-level function, so a worker process can run it)."""
+    return _row(run_mission(mission, opts), config)
+
+
 def summarize(rows: list[dict]) -> list[dict]:
     """One line per (perception, strategy, control): sums over scenarios and seeds."""
     groups: dict[tuple, list[dict]] = {}
@@ -139,8 +144,14 @@ def evaluate_missions(
     base: RunOptions | None = None,
     progress: bool = True,
     record_runs: bool = False,
+    ablation_controls: Iterable[str] | None = None,
+    jobs: int = 1,
 ) -> dict[str, Any]:
-    """Run the suite; returns ``{"rows", "summary", "files"}`` and writes JSON, Markdown and PNG."""
+    """Run the suite; returns ``{"rows", "summary", "files"}`` and writes JSON, Markdown and PNG.
+
+    ``ablation_controls``: the control modes for the strategies other than fusion (None = ``controls``),
+    so the ablations need not be run in every mode. ``jobs`` > 1 runs that many cells at once, each in
+    its own process (each with its own simulator); rows keep the cells' order."""
     from genie.sim.scenarios import bundled
 
     out = Path(out_dir)
@@ -153,20 +164,22 @@ def evaluate_missions(
         for name in scenarios or list(bundled()):
             for seed in seeds:
                 plan.append((mission_from_scenario(name, seed), seed))
+    controls = list(controls)
+    other = list(ablation_controls) if ablation_controls is not None else controls
     cells = [
         (m, seed, perc, strat, ctrl)
         for m, seed in plan
         for perc in perceptions
         for strat in strategies
-        for ctrl in controls
+        for ctrl in (controls if strat == "fusion" else other)
     ]
     bar = None
     if progress:
         from tqdm import tqdm
 
         bar = tqdm(total=len(cells), desc="missions", unit="run")
-    rows: list[dict] = []
     t0 = time.perf_counter()
+    work = []
     for m, seed, perc, strat, ctrl in cells:
         opts = replace(
             base or RunOptions(),
@@ -177,14 +190,31 @@ def evaluate_missions(
             time_limit_s=time_limit_s,
             out_dir=str(out / "runs" / f"{m.name}_{seed}_{perc}_{strat}_{ctrl}") if record_runs else None,
         )
-        record = run_mission(m, opts)
         config = {"scenario": m.name, "seed": seed, "perception": perc, "strategy": strat, "control": ctrl}
-        rows.append(_row(record, config))
+        work.append((m, opts, config))
+    slots: list[dict | None] = [None] * len(work)
+
+    def done(k: int, row: dict) -> None:
+        slots[k] = row
         if bar is not None:
-            bar.set_postfix_str(f"{m.name} {strat} {ctrl}: {rows[-1]['normalized']:.2f}")
+            c = work[k][2]
+            bar.set_postfix_str(f"{c['scenario']} {c['strategy']} {c['control']}: {row['normalized']:.2f}")
             bar.update(1)
+
+    if jobs <= 1:
+        for k, (m, opts, config) in enumerate(work):
+            done(k, _cell(m, opts, config))
+    else:
+        import multiprocessing as mp
+        from concurrent.futures import ProcessPoolExecutor, as_completed
+
+        with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
+            futures = {pool.submit(_cell, m, opts, config): k for k, (m, opts, config) in enumerate(work)}
+            for f in as_completed(futures):
+                done(futures[f], f.result())
     if bar is not None:
         bar.close()
+    rows = [r for r in slots if r is not None]
     summary = summarize(rows)
     files = {
         "json": str(out / "missions.json"),
