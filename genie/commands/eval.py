@@ -34,11 +34,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "--ablation-controls", nargs="*", default=["continuous"], help="control modes for the other strategies"
     )
     missions.add_argument("--jobs", type=int, default=2, help="runs at once, one process each (default 2)")
+    missions.add_argument(
+        "--camera-scale",
+        type=float,
+        default=0.5,
+        help="render the simulated front camera at this fraction of its resolution (speed; default 0.5)",
+    )
     missions.add_argument("--perceptions", nargs="*", default=["classical"], help="classical, samtp, ground-truth")
     missions.add_argument("--time-limit", type=float, default=None, help="seconds of simulated time per run")
 
 
 def _missions(args: argparse.Namespace) -> int:
+    from genie.evaluation.runner import RunOptions
     from genie.evaluation.suite import evaluate_missions
 
     result = evaluate_missions(
@@ -51,6 +58,7 @@ def _missions(args: argparse.Namespace) -> int:
         time_limit_s=args.time_limit,
         ablation_controls=args.ablation_controls,
         jobs=args.jobs,
+        base=RunOptions(camera_scale=args.camera_scale),
     )
     for path in result.get("files", {}).values():
         print(f"wrote {path}")

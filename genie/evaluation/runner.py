@@ -48,6 +48,7 @@ class RunOptions:
     rrd: bool = True
     vlm: Any = None
     navigator: dict = field(default_factory=dict)  #: NavigatorConfig field overrides
+    camera_scale: float = 1.0  #: built-in simulator: render the front camera at this fraction of its size
 
 
 def build_model(opts: RunOptions, sim_url: str | None) -> Any:
@@ -84,6 +85,8 @@ def scenario_for(mission: Mission, opts: RunOptions):
     mcfg = sc.mission.model_copy(update={"checkpoint_list": cps, "radius_m": mission.radius_m, "checkpoints": None})
     clock = sc.clock.model_copy(update={"mode": opts.clock, "speed": opts.speed if opts.clock == "fast" else 1.0})
     update: dict[str, Any] = {"mission": mcfg, "clock": clock}
+    if opts.camera_scale != 1.0:
+        update["robot"] = sc.robot.model_copy(update={"front_camera_scale": opts.camera_scale})
     if opts.seed is not None:
         update["world"] = sc.world.model_copy(update={"seed": opts.seed})
     return sc.model_copy(update=update)

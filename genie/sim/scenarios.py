@@ -51,6 +51,10 @@ class StartPose(_Strict):
 class RobotConfig(_Strict):
     profile: str = "earth_rover_zero"
     rear_camera: bool | None = None  #: default: the Mini(+) has one, the Zero not
+    #: render the front camera at this fraction of the profile's resolution (the intrinsics scaled with
+    #: it). 1 = the real rover's frames; the mission-suite evaluation uses less for speed, since the
+    #: navigator works on a 256-px-wide image whatever the camera sends.
+    front_camera_scale: float = Field(1.0, ge=0.25, le=1.0)
     start: StartPose | None = None
     battery_pct: float = Field(96.0, ge=0, le=100)
 

@@ -427,6 +427,9 @@ class Simulator:
             p = self.profile
             if name == "front":
                 camera, mount = p.camera, p.mount
+                k = self.scenario.robot.front_camera_scale
+                if k != 1.0:
+                    camera = camera.scaled(round(camera.width * k), round(camera.height * k))
             else:
                 camera = p.camera.scaled(*REAR_SIZE)
                 mount = CameraMount(
