@@ -396,3 +396,43 @@ def test_a_failing_cycle_hook_does_not_end_the_run():
     assert r.status == "completed"
     assert [e["event"] for e in r.events].count("cycle_hook_failed") == 1
     assert_ends_stopped(rover)
+
+
+def _walled_run(route_enabled: bool):
+    """Checkpoint 30 m north behind a remembered wall (dead ends) from x = -30 to 10 m: the way round is
+    past its east end, out of the BEV planner's ±4 m view from the straight line."""
+    from genie.route_planner import RouteConfig
+
+    nav, rover, _ = make(
+        rover_kw={"checkpoints_enu": ((0.0, 30.0),)},
+        time_limit_s=150.0,
+        route=RouteConfig(enabled=route_enabled),
+    )
+
+    def remember_wall(_info):
+        if nav.map is not None and not nav.map.dead_ends:
+            for x in np.arange(-30.0, 10.5, 1.5):
+                nav.map.mark_dead_end(float(x), 14.0, 1.0)
+
+    nav.on_cycle = remember_wall
+    path = []
+    orig = rover.telemetry
+
+    async def traced():
+        path.append((rover.x, rover.y))
+        return await orig()
+
+    rover.telemetry = traced
+    return run(nav), rover, np.array(path)
+
+
+def test_the_route_over_the_remembered_map_leads_round_a_wall_the_bev_cannot_see_past():
+    r, rover, path = _walled_run(True)
+    assert r.status == "completed", r.message
+    assert r.recoveries == 0
+    crossing = path[np.argmin(np.abs(path[:, 1] - 14.0))]
+    assert crossing[0] > 10.0  # it passed the wall's line beyond its end
+    assert_ends_stopped(rover)
+    # without the route the same navigator meets the wall head-on and has to recover (or never arrives)
+    r2, _, _ = _walled_run(False)
+    assert r2.status != "completed" or (r2.recoveries > 0 and r2.elapsed_s > 1.5 * r.elapsed_s)  # 2, 136 s vs 54 s
