@@ -634,7 +634,7 @@ class Navigator:
         self.route_t = now
         here = (pose.east_m, pose.north_m)
         before = self.route.remaining_m(here) if self.route is not None else None
-        self.route = self.router.plan(self.map, here, target)
+        self.route = self.router.plan(self.map, here, target, previous=self.route)
         if self.route is not None and before is not None and self.route.length_m > before + 3.0:
             # the map learnt that the way was longer (a blocked path, a dead end): progress counts from here
             self.stuck.rebase(self.route.length_m)

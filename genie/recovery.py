@@ -42,7 +42,7 @@ class RecoveryConfig:
     #: the scan succeeds when a plan's path leads within this of the goal bearing
     scan_accept_rad: float = math.radians(70.0)
     backtrack_m: float = 5.0
-    dead_end_radius_m: float = 2.5
+    dead_end_radius_m: float = 1.5  #: small: the route planner treats it as a wall, and a junction is near
     dead_end_ahead_m: float = 2.0  #: the dead end is marked this far ahead of where the robot stuck
     branch_follow_m: float = 6.0
     tried_heading_rad: float = math.radians(35.0)

@@ -33,6 +33,10 @@ class RouteConfig:
     marginal_cost: float = 8.0
     unknown_cost: float = 2.5  #: never-seen ground: passable, at this price per metre
     lookahead_m: float = 5.0  #: the BEV planner's goal is this far along the route
+    #: keep the previous route while it is still passable and costs at most this much more than the new
+    #: best one: optimistic planning otherwise flip-flops between ways round whenever a frame reveals a
+    #: little more, and the robot turns back and forth instead of driving
+    keep_ratio: float = 1.3
     trail_radius_m: float = 0.5  #: the trail driven is free whatever the camera said there
 
 
@@ -41,6 +45,7 @@ class Route:
     path_xy: np.ndarray  #: (N, 2) ENU metres from the robot to the goal
     length_m: float
     unknown_fraction: float  #: share of the route over never-seen ground
+    cost: float = math.nan  #: total cost when planned (metres weighted by the cells' costs)
 
     def __post_init__(self) -> None:
         seg = np.linalg.norm(np.diff(self.path_xy, axis=0), axis=1)
@@ -89,7 +94,15 @@ class RoutePlanner:
         cost[m.visits[iy0:iy1, ix0:ix1] > 0] = 1.0  # driven: free, whatever a frame said
         return cost
 
-    def plan(self, m: LocalMap, start_xy: tuple[float, float], goal_xy: tuple[float, float]) -> Route | None:
+    def plan(
+        self,
+        m: LocalMap,
+        start_xy: tuple[float, float],
+        goal_xy: tuple[float, float],
+        previous: Route | None = None,
+    ) -> Route | None:
+        """The least-cost route, or ``previous`` (from where the robot is now) while that is still passable
+        and not much dearer (``keep_ratio``)."""
         from skimage.graph import MCP_Geometric
 
         c = self.config
@@ -122,4 +135,41 @@ class RoutePlanner:
         length = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
         on = cost[cells[:, 0].astype(int), cells[:, 1].astype(int)]
         unknown = float(np.mean(np.isclose(on, c.unknown_cost)))
-        return Route(xy, length, unknown)
+        best = Route(xy, length, unknown, float(costs[g]))
+        if previous is not None:
+            kept = self._still_good(m, cost, (iy0, ix0), previous, start_xy, goal_xy)
+            if kept is not None and kept.cost <= c.keep_ratio * best.cost:
+                return kept
+        return best
+
+    def _still_good(
+        self,
+        m: LocalMap,
+        cost: np.ndarray,
+        origin: tuple[int, int],
+        route: Route,
+        start_xy: tuple[float, float],
+        goal_xy: tuple[float, float],
+    ) -> Route | None:
+        """The rest of ``route`` from the robot, re-costed on today's map; None when blocked or elsewhere."""
+        end = route.path_xy[-1]
+        if math.hypot(end[0] - goal_xy[0], end[1] - goal_xy[1]) > 1.0:
+            return None  # a route to another checkpoint
+        k = int(np.argmin(np.hypot(route.path_xy[:, 0] - start_xy[0], route.path_xy[:, 1] - start_xy[1])))
+        if math.hypot(route.path_xy[k, 0] - start_xy[0], route.path_xy[k, 1] - start_xy[1]) > 3.0:
+            return None  # the robot has left it
+        xy = np.vstack([np.asarray(start_xy, float)[None], route.path_xy[k + 1 :]])
+        if len(xy) < 2:
+            return None
+        ix = np.floor((xy[:, 0] - m.x0) / m.res).astype(int) - origin[1]
+        iy = np.floor((xy[:, 1] - m.y0) / m.res).astype(int) - origin[0]
+        inside = (iy >= 0) & (iy < cost.shape[0]) & (ix >= 0) & (ix < cost.shape[1])
+        if not inside.all():
+            return None
+        on = cost[iy, ix]
+        if (on[1:-1] < 0).any():
+            return None  # something now known to be in the way (the endpoints are the robot and the goal)
+        steps = np.linalg.norm(np.diff(xy, axis=0), axis=1)
+        total = float(np.sum(steps * np.maximum(on[1:], 1.0)))
+        unknown = float(np.mean(np.isclose(on, self.config.unknown_cost)))
+        return Route(xy, float(steps.sum()), unknown, total)

@@ -80,3 +80,28 @@ def test_route_geometry_helpers():
     assert r.ahead_of((0.5, 9.0), 10.0) == (10.0, 10.0)
     assert r.point_at(100.0) == (10.0, 10.0)
     assert math.isclose(r.remaining_m((0.1, 0.1)), 20.0)
+
+
+def test_keeps_the_previous_route_until_it_is_blocked_or_clearly_worse():
+    m = new_map()
+    paint(m, -30.0, 10.0, 30.0, 11.0, 0.0)
+    paint(m, 3.0, 10.0, 5.0, 11.0, 1.0)  # a gap a little to the side
+    planner = RoutePlanner()
+
+    def crossing_x(route: Route) -> float:
+        return float(route.path_xy[np.argmin(np.abs(route.path_xy[:, 1] - 10.5))][0])
+
+    first = planner.plan(m, (0.0, 0.0), (0.0, 30.0))
+    assert first is not None and 2.5 < crossing_x(first) < 5.5
+    # a gap opens straight ahead: a few per cent shorter, not worth turning for
+    paint(m, -1.0, 10.0, 1.0, 11.0, 1.0)
+    assert abs(crossing_x(planner.plan(m, (0.0, 1.0), (0.0, 30.0)))) < 1.0  # the best, planned afresh
+    kept = planner.plan(m, (0.0, 1.0), (0.0, 30.0), previous=first)
+    assert kept is not None and 2.5 < crossing_x(kept) < 5.5
+    # the side gap closes: the route moves to the straight one
+    paint(m, 3.0, 10.0, 5.0, 11.0, 0.0)
+    moved = planner.plan(m, (0.0, 1.0), (0.0, 30.0), previous=kept)
+    assert moved is not None and abs(crossing_x(moved)) < 1.0
+    # a route to another goal is never kept
+    other = planner.plan(m, (0.0, 1.0), (20.0, 30.0), previous=moved)
+    assert other is not None and math.hypot(*(other.path_xy[-1] - (20.0, 30.0))) < 1e-6
