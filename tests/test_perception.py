@@ -10,6 +10,7 @@ import pytest
 from genie.cli import main
 from genie.perception import ClassicalTraversability, TraversabilityModel, default_model
 from genie.perception.augment import Augment, AugmentConfig, adjust_color, jpeg
+from genie.perception.classical import ClassicalConfig
 from genie.perception.data import TraversabilityDataset, check_dataset, make_splits, read_split, split_samples
 from genie.perception.metrics import intersection_union, iou, mean_iou, pooled_iou
 from tests.samtp_helpers import road_scene, write_dataset
@@ -149,3 +150,32 @@ def test_genie_dataset_and_eval_perception_commands(tmp_path, capsys, monkeypatc
     assert (out / "eval_perception_worst.png").stat().st_size > 1000
     (root / "masks" / "f001.png").unlink()
     assert main(["dataset", "check", str(root)]) == 1
+
+
+def test_classical_crosses_at_a_zebra_crossing_but_not_onto_the_road():
+    """From the kerb of a simulated city crossing: the crossing's paint *and* asphalt count as drivable
+    (ground truth agrees), the plain road beside it does not; without the zebra cue the crossing is lost."""
+    import math
+
+    from genie.sim import materials as M
+    from genie.sim.groundtruth import traversability_mask
+    from genie.sim.render import GROUND
+    from genie.sim.scenarios import bundled, load_scenario
+    from genie.sim.simulator import Simulator
+
+    sim = Simulator(load_scenario(bundled()["03_city_junctions"]))
+    frame = sim.renderer("front").render(-58.0, -102.1, math.radians(4), 10.0, lamp=False)
+    mat = np.full(frame.kind.shape, -1)
+    ground = frame.kind == GROUND
+    gx, gy = frame.ground_xy[..., 0][ground], frame.ground_xy[..., 1][ground]
+    mat[ground] = sim.world.material_at(gx, gy)
+    crossing = np.isin(mat, (M.CROSSWALK, M.PAINT))
+    road = mat == M.ROAD
+    assert crossing.sum() > 5000 and road.sum() > 5000  # the frame really shows both
+    gt = traversability_mask(sim.world, frame) > 0
+    assert gt[crossing].mean() > 0.9
+    with_zebra = ClassicalTraversability().predict(frame.rgb) > 0.5
+    assert with_zebra[crossing].mean() > 0.7
+    assert with_zebra[road].mean() < 0.15
+    without = ClassicalTraversability(ClassicalConfig(zebra=False)).predict(frame.rgb) > 0.5
+    assert without[crossing].mean() < 0.2

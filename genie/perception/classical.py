@@ -51,6 +51,10 @@ class ClassicalConfig:
     close_px: int = 5  # morphological closing of the grown region at working resolution
     hole_frac: float = 0.02  # holes of the region smaller than this fraction of the image are filled
     dark_l: float = 14.0  # outside the region, pixels darker than this (8-bit Lab L, blurred) are NaN; 0 = off
+    zebra: bool = True  # zebra crossings touching the region join it
+    zebra_window: float = 0.12  # horizontal window for the stripe test, fraction of the working width
+    zebra_contrast: float = 70.0  # 8-bit L between paint and asphalt within the window, at least
+    zebra_value: float = 0.75  # traversability given to crossing pixels
 
 
 class ClassicalTraversability:
@@ -113,6 +117,35 @@ class ClassicalTraversability:
             sim[(light < c.dark_l) & ~seed] = np.nan
         return sim, seed
 
+    def _zebra(self, small: np.ndarray) -> np.ndarray:
+        """Pixels of zebra-crossing texture: neutral colours alternating bright and dark along the row,
+        tested at three window widths (stripes near the camera are several times wider than far ones)."""
+        c = self.config
+        lab = cv2.cvtColor(small, cv2.COLOR_RGB2LAB).astype(np.float32)
+        light = cv2.GaussianBlur(lab[..., 0], (0, 0), 0.8)
+        chroma = np.hypot(lab[..., 1] - 128.0, lab[..., 2] - 128.0)
+        found = np.zeros(light.shape, np.uint8)
+        for scale in (1.0, 2.0, 4.0):
+            k = max(5, round(c.zebra_window * scale * small.shape[1]) | 1)
+            row = np.ones((1, k), np.uint8)
+            hi, lo = cv2.dilate(light, row), cv2.erode(light, row)
+            share = cv2.blur((light > (hi + lo) / 2).astype(np.float32), (k, 1))
+            neutral = cv2.blur((chroma < 12).astype(np.float32), (k, 3)) > 0.9
+            m = (hi - lo > c.zebra_contrast) & (share > 0.2) & (share < 0.8) & neutral & (hi > 140) & (lo < 120)
+            # only between stripes: paint within half a window on *both* sides (not the road past the last)
+            paint = ((light > (hi + lo) / 2) & (light > 140)).astype(np.uint8)
+            h = k // 2 + 1
+            left = cv2.dilate(paint, np.ones((1, h), np.uint8), anchor=(h - 1, 0))
+            right = cv2.dilate(paint, np.ones((1, h), np.uint8), anchor=(0, 0))
+            found |= (m & (left > 0) & (right > 0)).astype(np.uint8)
+        k = max(5, round(c.zebra_window * small.shape[1]) | 1)
+        found = cv2.morphologyEx(found, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_RECT, (k, 3)))
+        _n, labels, stats, _ = cv2.connectedComponentsWithStats(found, connectivity=8)
+        # a crossing seen from the kerb is a wide band: drop specks and tall narrow things (poles, windows)
+        ok = (stats[:, cv2.CC_STAT_AREA] >= 0.002 * found.size) & (stats[:, cv2.CC_STAT_WIDTH] >= stats[:, 3] * 1.5)
+        ok[0] = False
+        return ok[labels]
+
     def _fill_small_holes(self, region: np.ndarray) -> np.ndarray:
         inv = (region == 0).astype(np.uint8)
         n, labels, stats, _ = cv2.connectedComponentsWithStats(inv, connectivity=4)
@@ -131,6 +164,10 @@ class ClassicalTraversability:
         sim, seed = self.similarity(rgb)
         dark = np.isnan(sim)
         cand = (np.nan_to_num(sim, nan=0.0) >= 0.5).astype(np.uint8)
+        zebra = None
+        if self.config.zebra:
+            zebra = self._zebra(cv2.resize(rgb, (sim.shape[1], sim.shape[0]), interpolation=cv2.INTER_AREA))
+            cand[zebra] = 1
         cand[seed] = 1
         _, labels = cv2.connectedComponents(cand, connectivity=4)
         keep = np.unique(labels[seed & (cand > 0)])
@@ -141,5 +178,8 @@ class ClassicalTraversability:
         if self.config.hole_frac > 0:
             region = self._fill_small_holes(region)
         out = np.where(region > 0, 0.5 + 0.5 * np.nan_to_num(sim, nan=0.0), 0.45 * sim).astype(np.float32)
+        if zebra is not None:
+            on = zebra & (region > 0)
+            out[on] = np.maximum(out[on], self.config.zebra_value)
         out[dark & (region == 0)] = np.nan
         return np.clip(cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR), 0.0, 1.0)

@@ -123,6 +123,15 @@ class _Painter:
         for p in (pts[0], pts[-1]):  # round ends so junctions join cleanly
             self.disc(p, width / 2, material)
 
+    def band(self, a, b, width: float, material: int) -> None:
+        """A straight strip from a to b with square ends (a crosswalk, a painted stripe)."""
+        a_, b_ = np.asarray(a, float), np.asarray(b, float)
+        d = (b_ - a_) / max(float(np.linalg.norm(b_ - a_)), 1e-9)
+        n = np.array([-d[1], d[0]]) * width / 2
+        cv2.fillConvexPoly(
+            self.w.material, self.px(np.array([a_ + n, b_ + n, b_ - n, a_ - n])), int(material), cv2.LINE_8, 4
+        )
+
     def disc(self, c, r: float, material: int) -> None:
         cv2.circle(
             self.w.material,
@@ -412,11 +421,11 @@ def _city(world: World, rng: np.random.Generator, p: dict) -> tuple[Graph, list[
 
 def _crosswalk(paint: _Painter, a: tuple[float, float], b: tuple[float, float], width: float) -> None:
     a_, b_ = np.array(a), np.array(b)
-    paint.polyline(np.vstack([a_, b_]), width, M.CROSSWALK)
+    paint.band(a_, b_, width, M.CROSSWALK)  # square ends: a round cap would lie on the sidewalk
     direction = (b_ - a_) / np.linalg.norm(b_ - a_)
     normal = np.array([-direction[1], direction[0]])
     for k in np.arange(-width / 2 + 0.25, width / 2, 0.9):  # stripes along the crossing direction
-        paint.polyline(np.vstack([a_ + normal * k + direction * 0.4, b_ + normal * k - direction * 0.4]), 0.45, M.PAINT)
+        paint.band(a_ + normal * k + direction * 0.4, b_ + normal * k - direction * 0.4, 0.45, M.PAINT)
         # the curb is cut where the crosswalk meets the sidewalk (a ramp), drawn as sidewalk
     for end in (a_, b_):
         paint.polyline(np.vstack([end - normal * width / 2, end + normal * width / 2]), 0.5, M.SIDEWALK)
