@@ -165,6 +165,8 @@ class CycleInfo:
     goal_xy_m: tuple[float, float] | None
     guard: bool
     target_index: int
+    route_xy: np.ndarray | None = None  #: (N, 2) the route to the checkpoint in the navigator's ENU frame
+    to_go_m: float | None = None  #: distance still to go to the checkpoint (along the route when there is one)
 
 
 def path_length(path: np.ndarray | None) -> float:
@@ -588,7 +590,17 @@ class Navigator:
         self._cycle_ms.append((time.perf_counter() - t_start) * 1e3)
         if self.on_cycle is not None:
             info = CycleInfo(
-                self.clock.now() - self.t0, frame, trav, bev, plan, self.loc.pose, goal_xy, guard, self.index
+                self.clock.now() - self.t0,
+                frame,
+                trav,
+                bev,
+                plan,
+                self.loc.pose,
+                goal_xy,
+                guard,
+                self.index,
+                route_xy=self.route.path_xy if self.route is not None else None,
+                to_go_m=self.goal_distance(),
             )
             try:
                 self.on_cycle(info)

@@ -82,8 +82,12 @@ class RerunRecorder:
                 self.rec.log("map/trajectory", rr.LineStrips2D([self.trail], colors=[[40, 90, 230]]))
             self.rec.log("telemetry/speed_mps", rr.Scalars(p.speed_mps))
             self.rec.log("telemetry/position_sigma_m", rr.Scalars(p.position_sigma_m))
-        if info.goal_xy_m is not None:
-            self.rec.log("telemetry/goal_distance_m", rr.Scalars(float(np.hypot(*info.goal_xy_m))))
+        route = getattr(info, "route_xy", None)
+        if route is not None and len(route) >= 2:
+            self.rec.log("map/route", rr.LineStrips2D([np.asarray(route, float)[::2]], colors=[[255, 152, 0]]))
+        to_go = getattr(info, "to_go_m", None)
+        if to_go is not None:
+            self.rec.log("telemetry/to_go_m", rr.Scalars(float(to_go)))
         self.rec.log("telemetry/guard", rr.Scalars(1.0 if info.guard else 0.0))
         if info.plan is not None:
             self.rec.log("telemetry/plan_ms", rr.Scalars(float(info.plan.timings_ms.get("total", 0.0))))

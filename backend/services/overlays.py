@@ -28,7 +28,14 @@ def polyline(xy: np.ndarray | None, step: int = 4) -> list[list[float]] | None:
     return np.round(keep, 2).tolist()
 
 
-def plan_message(t: float, plan: Any, goal_xy_m: tuple[float, float] | None, max_candidates: int = 60) -> dict:
+def plan_message(
+    t: float,
+    plan: Any,
+    goal_xy_m: tuple[float, float] | None,
+    max_candidates: int = 60,
+    route_enu: np.ndarray | None = None,
+) -> dict:
+    """``route_enu``: the route to the checkpoint in the mission's ENU frame (the map draws it)."""
     msg: dict[str, Any] = {
         "type": "plan",
         "t": round(t, 2),
@@ -37,6 +44,7 @@ def plan_message(t: float, plan: Any, goal_xy_m: tuple[float, float] | None, max
         "branches": [],
         "chosen": None,
         "goal_xy_m": None if goal_xy_m is None else [round(v, 2) for v in goal_xy_m],
+        "route": polyline(route_enu, step=2),
     }
     if plan is None:
         return msg

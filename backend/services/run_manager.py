@@ -453,6 +453,17 @@ class RunSupervisor:
         self.flipped = self.flipped or result.flipped
         self.trajectory.extend(self.segment_trajectory(self.nav, result.trajectory))
 
+    def route_enu(self, nav: Navigator, info: CycleInfo) -> np.ndarray | None:
+        """The navigator's route (its own ENU frame) in the mission's ENU frame, for the map."""
+        from genie.geo import LocalFrame
+
+        route, src = info.route_xy, nav.loc.frame
+        if route is None or src is None or len(route) < 2:
+            return None
+        lat, lon, _alt = src.to_geodetic(route[:, 0], route[:, 1])
+        e, n = LocalFrame(*self.frame_origin).to_enu(lat, lon)
+        return np.stack([np.asarray(e, float), np.asarray(n, float)], axis=1)
+
     def segment_trajectory(self, nav: Navigator | None, points: list[list[float]]) -> list[list[float]]:
         """A navigator's ``[t, east, north, yaw]`` points (its own ENU frame, segment time) → run time and
         the mission's ENU frame, the one the API and the map use."""
@@ -610,7 +621,7 @@ class RunSupervisor:
             if not frames:
                 continue
             hub = self.m.hub
-            hub.publish(self.run_id, plan_message(t, info.plan, info.goal_xy_m))
+            hub.publish(self.run_id, plan_message(t, info.plan, info.goal_xy_m, route_enu=self.route_enu(nav, info)))
             try:
                 cam = camera_jpeg(info.frame.image, info.traversability, nav.projector, info.plan)
                 hub.publish_frame(self.run_id, FRAME_CAMERA, cam)

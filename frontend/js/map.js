@@ -1,5 +1,6 @@
 // Offline map of the local ENU frame on a canvas: grid, scale bar, north arrow, checkpoints with their
-// acceptance radius, the trajectory, GPS fixes with their uncertainty, the robot and its planned path.
+// acceptance radius, the trajectory, GPS fixes with their uncertainty, the robot, its planned path and
+// the route to the checkpoint over the navigator's remembered map (dashed).
 // With a tile URL template ({z}/{x}/{y}) and the frame's WGS84 origin, web-mercator tiles are drawn
 // underneath; without internet they simply fail to load and the map stays as it is.
 
@@ -17,6 +18,7 @@ const COLORS = {
   cpTarget: "#ffa726",
   robot: "#ffffff",
   path: "#ff9800",
+  route: "rgba(255, 152, 0, 0.55)",
   sigma: "rgba(79,195,247,0.18)",
 };
 
@@ -45,6 +47,7 @@ export class EnuMap {
       gps: [], // {e, n, sigma}
       robot: null, // {e, n, yaw, sigma}
       path: null, // [[e, n], ...]
+      route: null, // [[e, n], ...] to the checkpoint
       origin: null, // {lat, lon}
     };
     this.tileUrl = null;
@@ -295,6 +298,20 @@ export class EnuMap {
       ctx.strokeStyle = COLORS.traj;
       ctx.lineWidth = 2;
       ctx.stroke();
+    }
+    // route to the checkpoint over the remembered map
+    if (d.route && d.route.length > 1) {
+      ctx.beginPath();
+      d.route.forEach(([e, n], i) => {
+        const [x, y] = this.toPx(e, n);
+        if (i === 0) ctx.moveTo(x, y);
+        else ctx.lineTo(x, y);
+      });
+      ctx.setLineDash([6, 5]);
+      ctx.strokeStyle = COLORS.route;
+      ctx.lineWidth = 2;
+      ctx.stroke();
+      ctx.setLineDash([]);
     }
     // planned path ahead
     if (d.path && d.path.length > 1) {

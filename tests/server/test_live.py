@@ -247,7 +247,13 @@ def test_live_stream_hello_telemetry_plan_frames_and_a_slow_client(server: LiveS
         assert last["gps"] is None or abs(last["gps"]["east_m"] - truth["east_m"]) < 15
         assert [t["t"] for t in tel] == sorted(t["t"] for t in tel)
         plan = reader.json_since(t0, "plan")
-        assert plan and set(plan[-1]) >= {"t", "status", "candidates", "branches", "chosen", "goal_xy_m"}
+        assert plan and set(plan[-1]) >= {"t", "status", "candidates", "branches", "chosen", "goal_xy_m", "route"}
+        # the route to the checkpoint, in the mission's frame: it starts at the robot and ends at the checkpoint
+        routes = [p["route"] for p in plan if p["route"]]
+        assert routes, "no plan message carried the route"
+        route, cps = np.asarray(routes[-1]), np.asarray(hello["mission"]["checkpoints_enu"], float)
+        assert np.hypot(*(route[0] - [truth["east_m"], truth["north_m"]])) < 10
+        assert np.min(np.hypot(*(cps[:, :2] - route[-1]).T)) < 2.0, (route[-1], cps)
         for kind in (1, 2):
             img = _decode(reader.frames_since(t0, kind)[-1])
             assert img.ndim == 3 and img.shape[0] >= 64 and img.shape[1] >= 64

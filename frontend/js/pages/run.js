@@ -204,7 +204,7 @@ function reset(runId) {
   drawPlan($("#plan-canvas"), null);
   map.follow = $("#map-follow").checked;
   map.userMoved = false;
-  map.set({ checkpoints: [], trajectory: [], gps: [], robot: null, path: null, origin: null });
+  map.set({ checkpoints: [], trajectory: [], gps: [], robot: null, path: null, route: null, origin: null });
   map.setTileUrl(localTileUrl(config()));
   updateControls();
 }
@@ -546,6 +546,7 @@ function renderMap() {
     gps: S.gps,
     robot: S.pose,
     path,
+    route: S.plan && S.plan.route ? S.plan.route : null,
   });
 }
 
