@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import asyncio
 import json
+import math
 import threading
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
@@ -116,5 +117,9 @@ def test_navigator_acts_on_vlm_advice():
     advice = [e for e in r.events if e["event"] == "vlm_advice"]
     assert advice and advice[0]["action"] == "turn_right" and srv.requests
     chosen = [e for e in r.events if e["event"] == "branch_chosen"]
-    # it faced roughly north (yaw 90°, give or take the scan) and turned right: roughly east (yaw 0°)
-    assert chosen and abs(chosen[0]["heading_deg"]) < 20.0
+    # the branch it takes is a right turn from where it faced when it asked (yaw from its own trajectory)
+    assert chosen
+    t_ask = chosen[0]["t"]
+    _t, _e, _n, yaw = min(r.trajectory, key=lambda p: abs(p[0] - t_ask))
+    turn = (chosen[0]["heading_deg"] - math.degrees(yaw) + 180.0) % 360.0 - 180.0
+    assert abs(turn + 90.0) < 15.0, (chosen[0], math.degrees(yaw))
