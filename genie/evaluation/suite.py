@@ -117,7 +117,7 @@ def plot(rows: list[dict], path: Path) -> None:
 
     configs = sorted({(r["perception"], r["strategy"], r["control"]) for r in rows})
     scenarios = sorted({r["scenario"] for r in rows})
-    fig, ax = plt.subplots(figsize=(max(6, 1.2 * len(scenarios) * max(1, len(configs)) / 2), 4))
+    fig, ax = plt.subplots(figsize=(min(14.0, max(6.0, 0.3 * len(scenarios) * max(1, len(configs)))), 4.5))
     width = 0.8 / max(1, len(configs))
     for k, cfg in enumerate(configs):
         vals = [np.mean([r["normalized"] for r in rows if r["scenario"] == s and
@@ -126,7 +126,8 @@ def plot(rows: list[dict], path: Path) -> None:
     ax.set_xticks(np.arange(len(scenarios)) + width * (len(configs) - 1) / 2, scenarios, rotation=20, fontsize=8)
     ax.set_ylim(0, 1.05)
     ax.set_ylabel("normalized score")
-    ax.legend(fontsize=7)
+    ax.set_title("mission suite: normalized ERC score per scenario (ground truth = upper bound)", fontsize=9)
+    ax.legend(fontsize=7, ncol=2)
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
