@@ -133,11 +133,11 @@ class RoutePlanner:
         xy[0] = (sx, sy)
         xy[-1] = (gx, gy)
         length = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
-        on = cost[cells[:, 0].astype(int), cells[:, 1].astype(int)]
-        unknown = float(np.mean(np.isclose(on, c.unknown_cost)))
+        seen = m.count[iy0:iy1, ix0:ix1] > 0.5
+        unknown = float(np.mean(~seen[cells[:, 0].astype(int), cells[:, 1].astype(int)]))
         best = Route(xy, length, unknown, float(costs[g]))
         if previous is not None:
-            kept = self._still_good(m, cost, (iy0, ix0), previous, start_xy, goal_xy)
+            kept = self._still_good(m, cost, seen, (iy0, ix0), previous, start_xy, goal_xy)
             if kept is not None and kept.cost <= c.keep_ratio * best.cost:
                 return kept
         return best
@@ -146,6 +146,7 @@ class RoutePlanner:
         self,
         m: LocalMap,
         cost: np.ndarray,
+        seen: np.ndarray,
         origin: tuple[int, int],
         route: Route,
         start_xy: tuple[float, float],
@@ -171,5 +172,5 @@ class RoutePlanner:
             return None  # something now known to be in the way (the endpoints are the robot and the goal)
         steps = np.linalg.norm(np.diff(xy, axis=0), axis=1)
         total = float(np.sum(steps * np.maximum(on[1:], 1.0)))
-        unknown = float(np.mean(np.isclose(on, self.config.unknown_cost)))
+        unknown = float(np.mean(~seen[iy, ix]))
         return Route(xy, float(steps.sum()), unknown, total)
