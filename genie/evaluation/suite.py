@@ -124,10 +124,11 @@ def plot(rows: list[dict], path: Path) -> None:
                          (r["perception"], r["strategy"], r["control"]) == cfg] or [0]) for s in scenarios]  # fmt: skip
         ax.bar(np.arange(len(scenarios)) + k * width, vals, width, label=" / ".join(cfg))
     ax.set_xticks(np.arange(len(scenarios)) + width * (len(configs) - 1) / 2, scenarios, rotation=20, fontsize=8)
-    ax.set_ylim(0, 1.05)
+    ax.set_ylim(0, 1.35)  # room for the legend above the bars
+    ax.set_yticks(np.linspace(0, 1, 6))
     ax.set_ylabel("normalized score")
     ax.set_title("mission suite: normalized ERC score per scenario (ground truth = upper bound)", fontsize=9)
-    ax.legend(fontsize=7, ncol=2)
+    ax.legend(fontsize=7, ncol=3, loc="upper center")
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
