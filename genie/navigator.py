@@ -633,7 +633,7 @@ class Navigator:
         if self.route is None or target is None or pose is None:
             return target
         look = self.cfg.route.lookahead_m
-        if math.hypot(target[0] - pose.east_m, target[1] - pose.north_m) <= look:
+        if self.target_distance() <= look:
             return target
         return self.route.ahead_of((pose.east_m, pose.north_m), look)
 

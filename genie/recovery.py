@@ -105,7 +105,8 @@ class LocalMap:
         self.dead_ends: list[tuple[float, float, float]] = []
         self.tried: list[tuple[float, float, float]] = []  #: (x, y, world heading) of branches tried
 
-    def _cells(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    def cells(self, x: np.ndarray, y: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(ix, iy, inside) of world points; indices clipped to the map, ``inside`` False where they were."""
         ix = np.floor((np.asarray(x) - self.x0) / self.res).astype(np.int64)
         iy = np.floor((np.asarray(y) - self.y0) / self.res).astype(np.int64)
         ok = (ix >= 0) & (ix < self.n) & (iy >= 0) & (iy < self.n)
@@ -113,13 +114,13 @@ class LocalMap:
 
     def cell(self, x: float, y: float) -> tuple[int, int]:
         """(ix, iy) of a world point, clipped to the map."""
-        ix, iy, _ok = self._cells(np.array(x), np.array(y))
+        ix, iy, _ok = self.cells(np.array(x), np.array(y))
         return int(ix), int(iy)
 
     def visit(self, x: float, y: float) -> None:
         if not self.trail or math.hypot(x - self.trail[-1][0], y - self.trail[-1][1]) > 0.5:
             self.trail.append((x, y))
-            ix, iy, ok = self._cells(x, y)
+            ix, iy, ok = self.cells(x, y)
             if ok:
                 self.visits[iy, ix] = min(int(self.visits[iy, ix]) + 1, 65535)
 
@@ -132,7 +133,7 @@ class LocalMap:
             return
         xr, yf = grid.cell_to_xy(rr[fin], cc[fin])
         wx, wy = pose.to_world(xr, yf)
-        ix, iy, ok = self._cells(wx, wy)
+        ix, iy, ok = self.cells(wx, wy)
         ix, iy, v = ix[ok], iy[ok], vals[fin][ok]
         self.trav_sum[iy, ix] *= 0.8
         self.count[iy, ix] *= 0.8
@@ -141,7 +142,7 @@ class LocalMap:
 
     def traversability(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Fused traversability at world points (NaN where never observed)."""
-        ix, iy, ok = self._cells(x, y)
+        ix, iy, ok = self.cells(x, y)
         c = self.count[iy, ix]
         out = np.where(ok & (c > 0.5), self.trav_sum[iy, ix] / np.maximum(c, 1e-6), np.nan)
         return out.astype(np.float32)
@@ -149,7 +150,7 @@ class LocalMap:
     def mark_dead_end(self, x: float, y: float, radius_m: float) -> None:
         self.dead_ends.append((x, y, radius_m))
         r = int(math.ceil(radius_m / self.res))
-        ix, iy, ok = self._cells(x, y)
+        ix, iy, ok = self.cells(x, y)
         if not ok:
             return
         yy, xx = np.mgrid[-r : r + 1, -r : r + 1]
@@ -169,7 +170,7 @@ class LocalMap:
         return dropped
 
     def is_dead(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
-        ix, iy, ok = self._cells(x, y)
+        ix, iy, ok = self.cells(x, y)
         return ok & self.dead[iy, ix]
 
     def apply_memory(self, bev: np.ndarray, grid: GridSpec, pose: Pose) -> np.ndarray:

@@ -78,21 +78,20 @@ class RoutePlanner:
     def __init__(self, config: RouteConfig | None = None) -> None:
         self.config = config or RouteConfig()
 
-    def cost_grid(self, m: LocalMap, window: tuple[int, int, int, int]) -> np.ndarray:
-        """Per-cell cost (per cell step) in the window; negative = impassable (skimage's convention)."""
+    def cost_grid(self, m: LocalMap, window: tuple[int, int, int, int]) -> tuple[np.ndarray, np.ndarray]:
+        """(per-cell cost per cell step, negative = impassable as skimage wants it; seen cells) in the window."""
         c = self.config
         iy0, iy1, ix0, ix1 = window
         count = m.count[iy0:iy1, ix0:ix1]
         seen = count > 0.5
-        trav = np.where(seen, m.trav_sum[iy0:iy1, ix0:ix1] / np.maximum(count, 1e-6), np.nan)
+        t = np.where(seen, m.trav_sum[iy0:iy1, ix0:ix1] / np.maximum(count, 1e-6), 1.0)
         cost = np.full(count.shape, c.unknown_cost, np.float64)
-        t = np.where(seen, trav, 1.0)
         ramp = np.clip((c.free_above - t) / (c.free_above - c.blocked_below), 0.0, 1.0)
         cost[seen] = 1.0 + (c.marginal_cost - 1.0) * ramp[seen]
         cost[seen & (t < c.blocked_below)] = -1.0
         cost[m.dead[iy0:iy1, ix0:ix1]] = -1.0
         cost[m.visits[iy0:iy1, ix0:ix1] > 0] = 1.0  # driven: free, whatever a frame said
-        return cost
+        return cost, seen
 
     def plan(
         self,
@@ -115,7 +114,7 @@ class RoutePlanner:
         ix1, iy1 = ix1 + 1, iy1 + 1
         if ix1 - ix0 < 3 or iy1 - iy0 < 3:
             return None
-        cost = self.cost_grid(m, (iy0, iy1, ix0, ix1))
+        cost, seen = self.cost_grid(m, (iy0, iy1, ix0, ix1))
         six, siy = m.cell(sx, sy)
         gix, giy = m.cell(gx, gy)
         s, g = (siy - iy0, six - ix0), (giy - iy0, gix - ix0)
@@ -133,7 +132,6 @@ class RoutePlanner:
         xy[0] = (sx, sy)
         xy[-1] = (gx, gy)
         length = float(np.linalg.norm(np.diff(xy, axis=0), axis=1).sum())
-        seen = m.count[iy0:iy1, ix0:ix1] > 0.5
         unknown = float(np.mean(~seen[cells[:, 0].astype(int), cells[:, 1].astype(int)]))
         best = Route(xy, length, unknown, float(costs[g]))
         if previous is not None:
@@ -162,9 +160,9 @@ class RoutePlanner:
         xy = np.vstack([np.asarray(start_xy, float)[None], route.path_xy[k + 1 :]])
         if len(xy) < 2:
             return None
-        ix = np.floor((xy[:, 0] - m.x0) / m.res).astype(int) - origin[1]
-        iy = np.floor((xy[:, 1] - m.y0) / m.res).astype(int) - origin[0]
-        inside = (iy >= 0) & (iy < cost.shape[0]) & (ix >= 0) & (ix < cost.shape[1])
+        ix, iy, on_map = m.cells(xy[:, 0], xy[:, 1])
+        ix, iy = ix - origin[1], iy - origin[0]
+        inside = on_map & (iy >= 0) & (iy < cost.shape[0]) & (ix >= 0) & (ix < cost.shape[1])
         if not inside.all():
             return None
         on = cost[iy, ix]

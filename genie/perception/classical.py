@@ -63,12 +63,20 @@ class ClassicalTraversability:
     def __init__(self, config: ClassicalConfig | None = None) -> None:
         self.config = config or ClassicalConfig()
 
-    def _features(self, small: np.ndarray) -> np.ndarray:
+    def _lab(self, rgb: np.ndarray) -> np.ndarray:
+        """The frame at working resolution in Lab (float32, OpenCV's 8-bit scale), made once per frame."""
         c = self.config
-        lab = cv2.cvtColor(small, cv2.COLOR_RGB2LAB).astype(np.float32)
+        h, w = rgb.shape[:2]
+        ww = min(c.work_width, w)
+        wh = max(8, round(h * ww / w))
+        small = cv2.resize(rgb, (ww, wh), interpolation=cv2.INTER_AREA)
+        return cv2.cvtColor(small, cv2.COLOR_RGB2LAB).astype(np.float32)
+
+    def _features(self, lab: np.ndarray) -> np.ndarray:
+        c = self.config
         light = lab[..., 0]
         if c.illum_sigma > 0:
-            s = c.illum_sigma * small.shape[1]
+            s = c.illum_sigma * lab.shape[1]
             base = cv2.GaussianBlur(light, (0, 0), s) + 8.0
             light = 100.0 * np.log((light + 8.0) / base)
         else:
@@ -97,12 +105,12 @@ class ClassicalTraversability:
 
     def similarity(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(similarity in [0,1], seed mask) at working resolution; pixels too dark to judge are NaN."""
+        return self._similarity(self._lab(rgb))
+
+    def _similarity(self, lab: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         c = self.config
-        h, w = rgb.shape[:2]
-        ww = min(c.work_width, w)
-        wh = max(8, round(h * ww / w))
-        small = cv2.resize(rgb, (ww, wh), interpolation=cv2.INTER_AREA)
-        f = self._features(small)
+        wh, ww = lab.shape[:2]
+        f = self._features(lab)
         seed = np.zeros((wh, ww), bool)
         sw, sh = max(2, round(ww * c.seed_width)), max(2, round(wh * c.seed_height))
         x0 = (ww - sw) // 2
@@ -113,20 +121,19 @@ class ClassicalTraversability:
         d = np.sqrt(np.maximum(d2, 0.0))
         sim = (1.0 / (1.0 + np.exp(np.minimum(3.0 * (d - c.threshold) / c.threshold, 50.0)))).astype(np.float32)
         if c.dark_l > 0:
-            light = cv2.GaussianBlur(cv2.cvtColor(small, cv2.COLOR_RGB2LAB)[..., 0].astype(np.float32), (0, 0), 1.5)
+            light = cv2.GaussianBlur(lab[..., 0], (0, 0), 1.5)
             sim[(light < c.dark_l) & ~seed] = np.nan
         return sim, seed
 
-    def _zebra(self, small: np.ndarray) -> np.ndarray:
+    def _zebra(self, lab: np.ndarray) -> np.ndarray:
         """Pixels of zebra-crossing texture: neutral colours alternating bright and dark along the row,
         tested at three window widths (stripes near the camera are several times wider than far ones)."""
         c = self.config
-        lab = cv2.cvtColor(small, cv2.COLOR_RGB2LAB).astype(np.float32)
         light = cv2.GaussianBlur(lab[..., 0], (0, 0), 0.8)
         chroma = np.hypot(lab[..., 1] - 128.0, lab[..., 2] - 128.0)
         found = np.zeros(light.shape, np.uint8)
         for scale in (1.0, 2.0, 4.0):
-            k = max(5, round(c.zebra_window * scale * small.shape[1]) | 1)
+            k = max(5, round(c.zebra_window * scale * lab.shape[1]) | 1)
             row = np.ones((1, k), np.uint8)
             hi, lo = cv2.dilate(light, row), cv2.erode(light, row)
             share = cv2.blur((light > (hi + lo) / 2).astype(np.float32), (k, 1))
@@ -138,7 +145,7 @@ class ClassicalTraversability:
             left = cv2.dilate(paint, np.ones((1, h), np.uint8), anchor=(h - 1, 0))
             right = cv2.dilate(paint, np.ones((1, h), np.uint8), anchor=(0, 0))
             found |= (m & (left > 0) & (right > 0)).astype(np.uint8)
-        k = max(5, round(c.zebra_window * small.shape[1]) | 1)
+        k = max(5, round(c.zebra_window * lab.shape[1]) | 1)
         found = cv2.morphologyEx(found, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_RECT, (k, 3)))
         _n, labels, stats, _ = cv2.connectedComponentsWithStats(found, connectivity=8)
         # a crossing seen from the kerb is a wide band: drop specks and tall narrow things (poles, windows)
@@ -161,12 +168,13 @@ class ClassicalTraversability:
     def predict(self, rgb: np.ndarray) -> np.ndarray:
         rgb = check_rgb(rgb)
         h, w = rgb.shape[:2]
-        sim, seed = self.similarity(rgb)
+        lab = self._lab(rgb)
+        sim, seed = self._similarity(lab)
         dark = np.isnan(sim)
         cand = (np.nan_to_num(sim, nan=0.0) >= 0.5).astype(np.uint8)
         zebra = None
         if self.config.zebra:
-            zebra = self._zebra(cv2.resize(rgb, (sim.shape[1], sim.shape[0]), interpolation=cv2.INTER_AREA))
+            zebra = self._zebra(lab)
             cand[zebra] = 1
         cand[seed] = 1
         _, labels = cv2.connectedComponents(cand, connectivity=4)

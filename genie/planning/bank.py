@@ -35,6 +35,7 @@ class PathBank:
     distances: np.ndarray  #: (N, N) float64 Euclidean distances between features
     travel_bearings_rad: np.ndarray  #: (N, P-1) bearing of every segment (direction of travel)
     config_key: str
+    ranges_m: np.ndarray  #: (N, P) distance of every point from the robot
 
     @property
     def size(self) -> int:
@@ -173,6 +174,7 @@ def assemble_bank(paths_xy_m: np.ndarray, grid: GridSpec, config: PlannerConfig)
         distances=np.sqrt(d2),
         travel_bearings_rad=bearing_rad(*np.moveaxis(np.diff(paths_xy_m, axis=1), -1, 0)),
         config_key=config.bank_key(),
+        ranges_m=np.hypot(paths_xy_m[..., 0], paths_xy_m[..., 1]),
     )
 
 

@@ -30,8 +30,7 @@ def score_bank(bank: PathBank, maps: CostMaps, cfg: PlannerConfig) -> PathScores
     blocked = maps.blocked.ravel()[bank.cells]
     if cfg.start_clearance_m > 0:
         # the robot already stands on its first centimetres: only where a path goes can block it
-        near = np.hypot(bank.paths_xy_m[..., 0], bank.paths_xy_m[..., 1]) < cfg.start_clearance_m
-        blocked &= ~near
+        blocked &= bank.ranges_m >= cfg.start_clearance_m
     free = np.where(blocked.any(axis=1), blocked.argmax(axis=1), n_points)
     keep = free >= math.ceil(cfg.min_free_fraction * n_points)
     kept = np.flatnonzero(keep)  # costs only for the paths that survive (few at a junction)
