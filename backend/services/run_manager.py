@@ -38,6 +38,7 @@ from backend.services.rover_stop import stop_url
 from backend.services.rovers import RoverSlot
 from backend.services.scoring import run_score
 from genie.control import Command, ControlConfig
+from genie.geo import LocalFrame
 from genie.navigator import CycleInfo, Navigator, NavigatorConfig, RunResult, Target
 from genie.planning import PlannerConfig
 from missions import Mission
@@ -453,29 +454,28 @@ class RunSupervisor:
         self.flipped = self.flipped or result.flipped
         self.trajectory.extend(self.segment_trajectory(self.nav, result.trajectory))
 
-    def route_enu(self, nav: Navigator, info: CycleInfo) -> np.ndarray | None:
-        """The navigator's route (its own ENU frame) in the mission's ENU frame, for the map."""
-        from genie.geo import LocalFrame
+    def mission_enu(self, src: LocalFrame, east_m: Any, north_m: Any) -> tuple[Any, Any]:
+        """Points in a navigator's own ENU frame → the mission's ENU frame, the one the API and the map use."""
+        lat, lon, _alt = src.to_geodetic(east_m, north_m)
+        return LocalFrame(*self.frame_origin).to_enu(lat, lon)
 
+    def route_enu(self, nav: Navigator, info: CycleInfo) -> np.ndarray | None:
+        """The navigator's route in the mission's ENU frame, for the map."""
         route, src = info.route_xy, nav.loc.frame
         if route is None or src is None or len(route) < 2:
             return None
-        lat, lon, _alt = src.to_geodetic(route[:, 0], route[:, 1])
-        e, n = LocalFrame(*self.frame_origin).to_enu(lat, lon)
+        e, n = self.mission_enu(src, route[:, 0], route[:, 1])
         return np.stack([np.asarray(e, float), np.asarray(n, float)], axis=1)
 
     def segment_trajectory(self, nav: Navigator | None, points: list[list[float]]) -> list[list[float]]:
         """A navigator's ``[t, east, north, yaw]`` points (its own ENU frame, segment time) → run time and
-        the mission's ENU frame, the one the API and the map use."""
-        from genie.geo import LocalFrame
-
+        the mission's ENU frame."""
         offset = self.segment_offset
         src = nav.loc.frame if nav is not None else None
         if not points or src is None:
             return []
         arr = np.asarray(points, float)
-        lat, lon, _alt = src.to_geodetic(arr[:, 1], arr[:, 2])
-        e, n = LocalFrame(*self.frame_origin).to_enu(lat, lon)
+        e, n = self.mission_enu(src, arr[:, 1], arr[:, 2])
         t = arr[:, 0] + offset
         return [
             [round(float(a), 2), round(float(b), 2), round(float(c), 2), round(float(d), 4)]
@@ -630,8 +630,6 @@ class RunSupervisor:
                 log.exception("live frame encoding failed")
 
     def _telemetry(self, t: float, info: CycleInfo, nav: Navigator) -> dict:
-        from genie.geo import LocalFrame
-
         frame = LocalFrame(*self.frame_origin)
         msg: dict[str, Any] = {
             "type": "telemetry",
@@ -650,8 +648,7 @@ class RunSupervisor:
         p = info.pose
         loc_frame = nav.loc.frame
         if p is not None and loc_frame is not None:
-            lat, lon, _alt = loc_frame.to_geodetic(p.east_m, p.north_m)
-            e, n = frame.to_enu(lat, lon)
+            e, n = self.mission_enu(loc_frame, p.east_m, p.north_m)
             msg.update(
                 east_m=round(float(e), 2),
                 north_m=round(float(n), 2),

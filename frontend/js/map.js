@@ -261,20 +261,8 @@ export class EnuMap {
       ctx.font = "bold 11px system-ui, sans-serif";
       ctx.fillText(`${cp.reached ? "✓ " : ""}${cp.name || `CP${i + 1}`}`, x + 7, y - 7);
     });
-    // route between checkpoints
-    if (d.checkpoints.length > 1) {
-      ctx.beginPath();
-      d.checkpoints.forEach((cp, i) => {
-        const [x, y] = this.toPx(cp.e, cp.n);
-        if (i === 0) ctx.moveTo(x, y);
-        else ctx.lineTo(x, y);
-      });
-      ctx.strokeStyle = "rgba(239,83,80,0.35)";
-      ctx.lineWidth = 1;
-      ctx.setLineDash([2, 6]);
-      ctx.stroke();
-      ctx.setLineDash([]);
-    }
+    // straight lines between checkpoints
+    this._polyline(ctx, d.checkpoints.map((cp) => [cp.e, cp.n]), "rgba(239,83,80,0.35)", 1, [2, 6]);
     // GPS fixes with their 1-sigma circle
     for (const g of d.gps) {
       const [x, y] = this.toPx(g.e, g.n);
@@ -288,43 +276,11 @@ export class EnuMap {
       ctx.fillRect(x - 1.5, y - 1.5, 3, 3);
     }
     // trajectory
-    if (d.trajectory.length > 1) {
-      ctx.beginPath();
-      d.trajectory.forEach(([e, n], i) => {
-        const [x, y] = this.toPx(e, n);
-        if (i === 0) ctx.moveTo(x, y);
-        else ctx.lineTo(x, y);
-      });
-      ctx.strokeStyle = COLORS.traj;
-      ctx.lineWidth = 2;
-      ctx.stroke();
-    }
+    this._polyline(ctx, d.trajectory, COLORS.traj, 2);
     // route to the checkpoint over the remembered map
-    if (d.route && d.route.length > 1) {
-      ctx.beginPath();
-      d.route.forEach(([e, n], i) => {
-        const [x, y] = this.toPx(e, n);
-        if (i === 0) ctx.moveTo(x, y);
-        else ctx.lineTo(x, y);
-      });
-      ctx.setLineDash([6, 5]);
-      ctx.strokeStyle = COLORS.route;
-      ctx.lineWidth = 2;
-      ctx.stroke();
-      ctx.setLineDash([]);
-    }
+    this._polyline(ctx, d.route, COLORS.route, 2, [6, 5]);
     // planned path ahead
-    if (d.path && d.path.length > 1) {
-      ctx.beginPath();
-      d.path.forEach(([e, n], i) => {
-        const [x, y] = this.toPx(e, n);
-        if (i === 0) ctx.moveTo(x, y);
-        else ctx.lineTo(x, y);
-      });
-      ctx.strokeStyle = COLORS.path;
-      ctx.lineWidth = 2.5;
-      ctx.stroke();
-    }
+    this._polyline(ctx, d.path, COLORS.path, 2.5);
     // robot
     if (d.robot) {
       const [x, y] = this.toPx(d.robot.e, d.robot.n);
@@ -351,6 +307,22 @@ export class EnuMap {
       ctx.stroke();
       ctx.restore();
     }
+  }
+
+  /** Stroke an ENU polyline [[e, n], ...] (nothing for fewer than two points). */
+  _polyline(ctx, pts, style, width, dash = []) {
+    if (!pts || pts.length < 2) return;
+    ctx.beginPath();
+    pts.forEach(([e, n], i) => {
+      const [x, y] = this.toPx(e, n);
+      if (i === 0) ctx.moveTo(x, y);
+      else ctx.lineTo(x, y);
+    });
+    ctx.setLineDash(dash);
+    ctx.strokeStyle = style;
+    ctx.lineWidth = width;
+    ctx.stroke();
+    ctx.setLineDash([]);
   }
 
   _drawScale(ctx, w, h) {
