@@ -293,6 +293,8 @@ class Navigator:
         r = self.result
         self.t0 = self.clock.now()
         self._init_state()
+        if hasattr(self.model, "reset"):  # a model with memory between frames (classical) starts afresh
+            self.model.reset()
         try:
             await self._setup()
             await self._loop()

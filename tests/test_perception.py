@@ -179,3 +179,72 @@ def test_classical_crosses_at_a_zebra_crossing_but_not_onto_the_road():
     assert with_zebra[road].mean() < 0.15
     without = ClassicalTraversability(ClassicalConfig(zebra=False)).predict(frame.rgb) > 0.5
     assert without[crossing].mean() < 0.2
+
+
+@pytest.mark.parametrize(
+    "pose",
+    [
+        (-57.6, -102.4, 15.0),  # on the crossing, angled: the asphalt between stripes runs out of the image
+        (-58.0, -102.4, 0.0),  # at the kerb gap: asphalt between the kerb cut and the first stripe
+    ],
+)
+def test_classical_keeps_the_whole_crossing_under_the_robot(pose):
+    """Standing at or on a crossing, the ground just ahead (the bottom third of the frame) is crossing
+    paint and asphalt, all drivable: the classical model must say so, or the planner sees a wall at its
+    wheels. The road beside the crossing stays out."""
+    import math
+
+    from genie.sim import materials as M
+    from genie.sim.effects import FrameMotion
+    from genie.sim.groundtruth import traversability_mask
+    from genie.sim.render import GROUND
+    from genie.sim.scenarios import bundled, load_scenario
+    from genie.sim.simulator import Simulator
+
+    sim = Simulator(load_scenario(bundled()["03_city_junctions"]))
+    x, y, yaw_deg = pose
+    r = sim.renderer("front")
+    frame = r.render(x, y, math.radians(yaw_deg), 10.0, lamp=False)
+    rgb = sim.cameras["front"].effects.apply(frame.rgb, 3, FrameMotion(0.6, 0.0), None)  # noise and blur of a drive
+    mat = np.full(frame.kind.shape, -1)
+    ground = frame.kind == GROUND
+    mat[ground] = sim.world.material_at(frame.ground_xy[..., 0][ground], frame.ground_xy[..., 1][ground])
+    h = mat.shape[0]
+    near = np.zeros(mat.shape, bool)
+    near[int(h * 0.7) :] = True
+    crossing = np.isin(mat, (M.CROSSWALK, M.PAINT, M.SIDEWALK)) & near
+    gt = traversability_mask(sim.world, frame) > 0
+    assert crossing.sum() > 0.5 * near.sum() and gt[crossing].mean() > 0.95
+    pred = ClassicalTraversability().predict(rgb) > 0.5
+    assert pred[crossing].mean() > 0.85  # before the kerb-gap bridge and the border rule: 0.66, 0.61
+    road = mat == M.ROAD
+    if road.sum() > 1000:
+        assert pred[road].mean() < 0.15
+
+
+def test_classical_remembers_the_walkway_to_leave_a_crossing():
+    """At the far end of a crossing the seed is paint and asphalt, and the sidewalk ahead looks like
+    neither: a model with no memory stops the robot on the crossing. Having driven up the sidewalk onto
+    the crossing, the model remembers the walkway and the sidewalk ahead counts; reset() forgets it."""
+    import math
+
+    from genie.sim import materials as M
+    from genie.sim.render import GROUND
+    from genie.sim.scenarios import bundled, load_scenario
+    from genie.sim.simulator import Simulator
+
+    sim = Simulator(load_scenario(bundled()["03_city_junctions"]))
+    r = sim.renderer("front")
+    far = r.render(-51.5, -102.1, math.radians(21), 10.0, lamp=False)  # on the last stripe, facing the kerb
+    ground = far.kind == GROUND
+    mat = np.full(far.kind.shape, -1)
+    mat[ground] = sim.world.material_at(far.ground_xy[..., 0][ground], far.ground_xy[..., 1][ground])
+    sidewalk = mat == M.SIDEWALK
+    assert sidewalk.sum() > 50_000
+    model = ClassicalTraversability()
+    assert (model.predict(far.rgb) > 0.5)[sidewalk].mean() < 0.3  # no memory yet
+    for x in np.arange(-62.0, -51.9, 0.5):  # up the sidewalk and over the crossing
+        model.predict(r.render(float(x), -102.3, 0.0, 10.0, lamp=False).rgb)
+    assert (model.predict(far.rgb) > 0.5)[sidewalk].mean() > 0.9
+    model.reset()
+    assert (model.predict(far.rgb) > 0.5)[sidewalk].mean() < 0.3

@@ -26,6 +26,7 @@ evaluation).
 
 from __future__ import annotations
 
+from collections import deque
 from dataclasses import dataclass
 
 import cv2
@@ -55,6 +56,14 @@ class ClassicalConfig:
     zebra_window: float = 0.12  # horizontal window for the stripe test, fraction of the working width
     zebra_contrast: float = 70.0  # 8-bit L between paint and asphalt within the window, at least
     zebra_value: float = 0.75  # traversability given to crossing pixels
+    #: on a crossing, ground like the walkway the robot stepped off also counts (the far kerb leads to
+    #: it); the model then keeps state between frames: call reset() between unrelated images
+    walkway_memory: bool = True
+    zebra_seed: float = 0.3  # the robot stands on a crossing when this share of the seed is crossing
+    walkway_frames: int = 40  # the walkway is the typical seed of this many recent frames off crossings
+    crossing_hold: int = 10  # frames the robot still counts as on the crossing after its seed left it
+    zebra_near: float = 0.3  # in this bottom fraction of the image the border may stand in for a stripe
+    zebra_bridge: float = 0.05  # crossing pixels bridge a kerb gap this tall (fraction of the height)
 
 
 class ClassicalTraversability:
@@ -62,6 +71,21 @@ class ClassicalTraversability:
 
     def __init__(self, config: ClassicalConfig | None = None) -> None:
         self.config = config or ClassicalConfig()
+        self._walkways: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=self.config.walkway_frames)
+        self._crossing_frames = 0
+
+    def reset(self) -> None:
+        """Forget the remembered walkway (a new stream of frames begins)."""
+        self._walkways.clear()
+        self._crossing_frames = 0
+
+    def _walkway(self) -> tuple[np.ndarray, np.ndarray]:
+        """The seed model typical of the last frames off crossings (their medoid): a kerb gap of a few
+        frames, asphalt like the road, cannot become the walkway."""
+        models = list(self._walkways)
+        mus = np.array([m[0] for m in models])
+        cost = np.abs(mus[:, None, :] - mus[None, :, :]).sum(axis=(1, 2))
+        return models[int(np.argmin(cost))]
 
     def _lab(self, rgb: np.ndarray) -> np.ndarray:
         """The frame at working resolution in Lab (float32, OpenCV's 8-bit scale), made once per frame."""
@@ -107,18 +131,37 @@ class ClassicalTraversability:
         """(similarity in [0,1], seed mask) at working resolution; pixels too dark to judge are NaN."""
         return self._similarity(self._lab(rgb))
 
-    def _similarity(self, lab: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _seed_mask(self, shape: tuple[int, int]) -> np.ndarray:
         c = self.config
-        wh, ww = lab.shape[:2]
-        f = self._features(lab)
+        wh, ww = shape
         seed = np.zeros((wh, ww), bool)
         sw, sh = max(2, round(ww * c.seed_width)), max(2, round(wh * c.seed_height))
         x0 = (ww - sw) // 2
         seed[wh - sh :, x0 : x0 + sw] = True
-        mu, icov = self._seed_model(f[seed].astype(np.float64))
+        return seed
+
+    @staticmethod
+    def _distance(f: np.ndarray, model: tuple[np.ndarray, np.ndarray]) -> np.ndarray:
+        mu, icov = model
         diff = (f - mu.astype(np.float32)).reshape(-1, f.shape[2])
-        d2 = np.einsum("ni,ij,nj->n", diff, icov.astype(np.float32), diff).reshape(wh, ww)
-        d = np.sqrt(np.maximum(d2, 0.0))
+        d2 = np.einsum("ni,ij,nj->n", diff, icov.astype(np.float32), diff).reshape(f.shape[:2])
+        return np.sqrt(np.maximum(d2, 0.0))
+
+    def _similarity(self, lab: np.ndarray, on_crossing: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
+        """``on_crossing``: None = a single image (no memory); else whether the seed lies on a crossing,
+        which decides whether this seed is remembered as the walkway or the remembered one is used too."""
+        c = self.config
+        f = self._features(lab)
+        seed = self._seed_mask(lab.shape[:2])
+        model = self._seed_model(f[seed].astype(np.float64))
+        d = self._distance(f, model)
+        if on_crossing is not None and c.walkway_memory:
+            # a few frames of hysteresis: the asphalt between the last stripe and the far kerb is no walkway
+            self._crossing_frames = c.crossing_hold if on_crossing else max(0, self._crossing_frames - 1)
+            if self._crossing_frames == 0:
+                self._walkways.append(model)
+            elif self._walkways:
+                d = np.minimum(d, self._distance(f, self._walkway()))
         sim = (1.0 / (1.0 + np.exp(np.minimum(3.0 * (d - c.threshold) / c.threshold, 50.0)))).astype(np.float32)
         if c.dark_l > 0:
             light = cv2.GaussianBlur(lab[..., 0], (0, 0), 1.5)
@@ -144,6 +187,11 @@ class ClassicalTraversability:
             h = k // 2 + 1
             left = cv2.dilate(paint, np.ones((1, h), np.uint8), anchor=(h - 1, 0))
             right = cv2.dilate(paint, np.ones((1, h), np.uint8), anchor=(0, 0))
+            # at the robot's feet a stripe may run out of the image: there the border stands in for it
+            near = round(c.zebra_near * light.shape[0])
+            if near > 0:
+                left[-near:, :h] = 1
+                right[-near:, -h:] = 1
             found |= (m & (left > 0) & (right > 0)).astype(np.uint8)
         k = max(5, round(c.zebra_window * lab.shape[1]) | 1)
         found = cv2.morphologyEx(found, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_RECT, (k, 3)))
@@ -169,12 +217,21 @@ class ClassicalTraversability:
         rgb = check_rgb(rgb)
         h, w = rgb.shape[:2]
         lab = self._lab(rgb)
-        sim, seed = self._similarity(lab)
+        zebra = self._zebra(lab) if self.config.zebra else None
+        on_crossing = zebra is not None and zebra[self._seed_mask(zebra.shape)].mean() >= self.config.zebra_seed
+        sim, seed = self._similarity(lab, on_crossing)
         dark = np.isnan(sim)
         cand = (np.nan_to_num(sim, nan=0.0) >= 0.5).astype(np.uint8)
-        zebra = None
-        if self.config.zebra:
-            zebra = self._zebra(lab)
+        if zebra is not None:
+            g = round(self.config.zebra_bridge * lab.shape[0])
+            if g > 1:  # the asphalt between a kerb and the stripes: a short gap with ground on either side
+                col, z = np.ones((g, 1), np.uint8), zebra.astype(np.uint8)
+                ground = np.vstack([cand, np.ones((g, cand.shape[1]), np.uint8)])  # the robot stands below the image
+                ground_below = cv2.dilate(ground, col, anchor=(0, 0))[: cand.shape[0]] > 0
+                ground_above = cv2.dilate(cand, col, anchor=(0, g - 1)) > 0
+                zebra_above = cv2.dilate(z, col, anchor=(0, g - 1)) > 0
+                zebra_below = cv2.dilate(z, col, anchor=(0, 0)) > 0
+                zebra = zebra | (zebra_above & ground_below) | (zebra_below & ground_above)
             cand[zebra] = 1
         cand[seed] = 1
         _, labels = cv2.connectedComponents(cand, connectivity=4)

@@ -32,6 +32,8 @@ def evaluate(
         rgb, gt = read_rgb(s.image), read_mask(s.mask)
         rec: dict[str, Any] = {"id": s.id, "tag": s.tag, "gt_fraction": float(gt.mean())}
         for name, m in models.items():
+            if hasattr(m, "reset"):  # dataset images are unrelated: no memory from one to the next
+                m.reset()
             t0 = time.perf_counter()
             pred = m.predict(rgb) > threshold
             seconds[name] += time.perf_counter() - t0
@@ -94,6 +96,8 @@ def worst_cases_grid(
         cells = [_overlay(rgb, gt, (0, 200, 255))]
         labels = [f"{s.id} [{s.tag}] label"]
         for name, m in models.items():
+            if hasattr(m, "reset"):
+                m.reset()
             cells.append(_overlay(rgb, m.predict(rgb) > threshold, (0, 255, 0)))
             labels.append(f"{name} IoU {rec[name]['iou']:.3f}")
         row = []
