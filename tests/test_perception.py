@@ -248,3 +248,37 @@ def test_classical_remembers_the_walkway_to_leave_a_crossing():
     assert (model.predict(far.rgb) > 0.5)[sidewalk].mean() > 0.9
     model.reset()
     assert (model.predict(far.rgb) > 0.5)[sidewalk].mean() < 0.3
+
+
+def test_classical_night_frame_leaves_the_dark_unknown_but_not_a_lit_obstacle():
+    """At night in the rain, ground beyond the lamp's cone is noise-lifted darkness: it must come out
+    unknown (NaN), not as a wall (the robot used to stand at the start with no path). A pole a metre
+    ahead, lit by the lamp, must still read as an obstacle."""
+    import math
+
+    from genie.sim.effects import FrameMotion
+    from genie.sim.groundtruth import traversability_mask
+    from genie.sim.render import OBSTACLE
+    from genie.sim.scenarios import bundled, load_scenario
+    from genie.sim.simulator import Simulator
+
+    sim = Simulator(load_scenario(bundled()["08_night_rain_mini"]))
+    r = sim.renderer("front")
+    (sx, sy), yaw = sim.world.start_xy, sim.world.start_yaw
+    frame = r.render(sx + 4 * math.cos(yaw), sy + 4 * math.sin(yaw), yaw, 0.0, lamp=True)
+    rgb = sim.cameras["front"].effects.apply(frame.rgb, 1, FrameMotion(0.6, 0.0), None)
+    gt = traversability_mask(sim.world, frame) > 0
+
+    def false_walls(pred: np.ndarray) -> float:
+        return float((np.isfinite(pred) & (np.nan_to_num(pred, nan=1.0) < 0.5) & gt).sum() / gt.sum())
+
+    pred = ClassicalTraversability().predict(rgb)
+    before = false_walls(ClassicalTraversability(ClassicalConfig(night_l=0)).predict(rgb))
+    assert false_walls(pred) < 0.8 * before  # measured 0.10 vs 0.14
+    near = (frame.kind == OBSTACLE) & (frame.depth < 5.0)
+    base = np.zeros_like(near)
+    for c in np.where(near.any(0))[0]:  # the bottom rows of the obstacle in each column: where it meets the ground
+        b = np.where(near[:, c])[0].max()
+        base[max(0, b - 10) : b + 1, c] = near[max(0, b - 10) : b + 1, c]
+    assert base.sum() > 1000
+    assert np.mean(np.nan_to_num(pred[base], nan=1.0) < 0.5) > 0.75  # measured 0.83 (0.95 without the rule)

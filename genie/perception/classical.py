@@ -17,7 +17,8 @@ region into speckle, and the seed statistics are robust (the farthest fifth of t
 dropped and the model refitted) so a seed that clips a kerb or grass edge still describes the path.
 The grown region is closed and its small holes are filled; the output is soft: ``>= 0.5`` inside the
 region (rising with similarity), ``< 0.5`` outside. Pixels too dark to judge (at night, beyond the lamp's
-cone and in its fall-off at the image's lower corners) are NaN, "unknown", not "obstacle": the BEV
+cone and in its fall-off at the image's lower corners; in a night frame everything outside the lit
+ground's convex hull) are NaN, "unknown", not "obstacle": the BEV
 leaves them unobserved and the planner treats them as unseen ground instead of a wall at the robot's
 feet. It needs no weights, runs in a few ms at working
 resolution, and is the default model when no SAM-TP checkpoint is configured (and a baseline in
@@ -52,6 +53,8 @@ class ClassicalConfig:
     close_px: int = 5  # morphological closing of the grown region at working resolution
     hole_frac: float = 0.02  # holes of the region smaller than this fraction of the image are filled
     dark_l: float = 14.0  # outside the region, pixels darker than this (8-bit Lab L, blurred) are NaN; 0 = off
+    night_l: float = 45.0  # a frame whose median lightness is below this is a lamp-lit night frame; 0 = off
+    night_rel: float = 0.4  # ... where pixels dimmer than this share of the seed's lightness are unknown
     zebra: bool = True  # zebra crossings touching the region join it
     zebra_window: float = 0.12  # horizontal window for the stripe test, fraction of the working width
     zebra_contrast: float = 70.0  # 8-bit L between paint and asphalt within the window, at least
@@ -166,6 +169,19 @@ class ClassicalTraversability:
         if c.dark_l > 0:
             light = cv2.GaussianBlur(lab[..., 0], (0, 0), 1.5)
             sim[(light < c.dark_l) & ~seed] = np.nan
+        if c.night_l > 0 and float(np.median(lab[..., 0])) < c.night_l:
+            # a lamp-lit night frame: beyond the cone, rain and sensor noise lift the dark above dark_l,
+            # but ground far dimmer than the lit seed is unseen, not seen to be an obstacle
+            # (outside the lit area's convex hull: a dark obstacle standing in the cone stays an obstacle)
+            local = cv2.GaussianBlur(lab[..., 0], (0, 0), 3.0)
+            lit = (local >= c.night_rel * float(np.median(lab[..., 0][seed]))).astype(np.uint8)
+            _n, labels = cv2.connectedComponents(lit | seed.astype(np.uint8), connectivity=8)
+            ids = np.unique(labels[seed])
+            pts = cv2.findNonZero(np.isin(labels, ids[ids > 0]).astype(np.uint8))
+            cone = np.zeros_like(lit)
+            if pts is not None:
+                cv2.fillConvexPoly(cone, cv2.convexHull(pts), 1)
+            sim[(cone == 0) & ~seed] = np.nan
         return sim, seed
 
     def _zebra(self, lab: np.ndarray) -> np.ndarray:
