@@ -113,6 +113,12 @@ class NavigatorConfig:
     lamp: int | None = None  #: 1 = lamp on (night), None = leave it
     #: with no free path, creep along the free start of the candidate that gets furthest toward the goal
     creep_when_no_path: bool = True
+    #: a stall (driving forward at >= stall_cmd_mps while the rover reports < stall_speed_mps for
+    #: stall_s) is a collision the camera missed — a wall the mask called ground: it is remembered as an
+    #: obstacle just ahead and recovery starts at once
+    stall_s: float = 2.5
+    stall_cmd_mps: float = 0.15
+    stall_speed_mps: float = 0.03
     #: turn in place to face the goal when it is more than this off the heading, until within the second
     align_goal_rad: float = math.radians(70.0)
     align_goal_done_rad: float = math.radians(20.0)
@@ -133,6 +139,7 @@ class RunResult:
     elapsed_s: float = 0.0
     distance_m: float = 0.0
     guard_stops: int = 0
+    stalls: int = 0  #: collisions the camera missed (driving, but not moving)
     recoveries: int = 0
     interventions_requested: int = 0
     flipped: bool = False
@@ -342,6 +349,8 @@ class Navigator:
         self._cycle_ms: list[float] = []
         self._last_xy: tuple[float, float] | None = None
         self.speed = 0.0
+        self.stall_since: float | None = None
+        self.speed_t = -math.inf  #: when the rover last reported its speed (a rover that never does: no stall watch)
         self.aligning = False
         self._cycle_hook_failed = False
 
@@ -469,6 +478,7 @@ class Navigator:
         self.loc.update(tel)
         if tel.speed is not None:
             self.speed = abs(float(tel.speed))
+            self.speed_t = self.clock.now()
         rows = [a for a in tel.accels if isinstance(a, list | tuple) and len(a) >= 4]
         if len(rows) >= 10 and float(np.mean([a[0] for a in rows[-20:]])) < 0.4:
             self.result.flipped = True
@@ -750,6 +760,7 @@ class Navigator:
                 self.subgoal = None
         if self.rec is not None:
             return await self._recover(pose)
+        self._watch_stall(now, pose)
         reason = self.stuck.check(now, self.goal_distance())
         if reason is not None:
             behaviour = self.recovery.next_behaviour(pose.east_m, pose.north_m, reason)
@@ -761,6 +772,27 @@ class Navigator:
                 return STOP
             return await self._recover(pose)
         return self._drive()
+
+    def _watch_stall(self, now: float, pose: Pose) -> None:
+        """Pushing forward without moving: something the camera did not see blocks the robot."""
+        cfg = self.cfg
+        fresh = now - self.speed_t < 1.0
+        if not fresh or self.cmd.linear < cfg.stall_cmd_mps or self.speed >= cfg.stall_speed_mps:
+            self.stall_since = None
+            return
+        if self.stall_since is None:
+            self.stall_since = now
+            return
+        if now - self.stall_since < cfg.stall_s:
+            return
+        self.stall_since = None
+        self.result.stalls += 1
+        ahead = self.profile.footprint_length_m / 2 + 0.4
+        x, y = pose.east_m + ahead * math.cos(pose.yaw_rad), pose.north_m + ahead * math.sin(pose.yaw_rad)
+        if self.map is not None:
+            self.map.mark_dead_end(x, y, 0.5)
+        self.stuck.on_collision()
+        self._event("stall", east_m=round(x, 2), north_m=round(y, 2))
 
     def _drive(self) -> Command:
         cfg = self.cfg

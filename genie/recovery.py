@@ -62,6 +62,7 @@ class StuckDetector:
         self.best_dist = math.inf
         self.best_t = now
         self.guard_times: deque[float] = deque()
+        self.collided = False
 
     def rebase(self, goal_dist_m: float) -> None:
         """The way to the goal turned out longer than thought: measure progress from this distance
@@ -74,8 +75,15 @@ class StuckDetector:
     def on_guard(self, now: float) -> None:
         self.guard_times.append(now)
 
+    def on_collision(self) -> None:
+        """A collision the camera missed (the navigator saw the robot stall): stuck at once."""
+        self.collided = True
+
     def check(self, now: float, goal_dist_m: float | None) -> str | None:
         c = self.cfg
+        if self.collided:
+            self.collided = False
+            return "collision"
         if self.no_path >= c.no_path_cycles:
             return "no_path"
         while self.guard_times and now - self.guard_times[0] > c.guard_window_s:

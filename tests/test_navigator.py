@@ -436,3 +436,40 @@ def test_the_route_over_the_remembered_map_leads_round_a_wall_the_bev_cannot_see
     # without the route the same navigator meets the wall head-on and has to recover (or never arrives)
     r2, _, _ = _walled_run(False)
     assert r2.status != "completed" or (r2.recoveries > 0 and r2.elapsed_s > 1.5 * r.elapsed_s)  # 2, 136 s vs 54 s
+
+
+class WalledRover(FakeRover):
+    """An invisible wall across the way at y = 4 m (|x| < 1.5 m): the camera shows open ground, the
+    rover just stops moving when it reaches it."""
+
+    def _advance(self) -> None:
+        super()._advance()
+        if abs(self.x) < 1.5 and self.y > 4.0 - 0.3:
+            self.y = 4.0 - 0.3
+            self.blocked = True
+        else:
+            self.blocked = False
+
+    async def telemetry(self) -> Telemetry:
+        import dataclasses
+
+        tel = await super().telemetry()
+        if getattr(self, "blocked", False) and self.v > 0:
+            tel = dataclasses.replace(tel, speed=0.0)  # wheels pushing, the robot not moving
+        return tel
+
+
+def test_a_stall_against_what_the_camera_missed_is_a_collision_and_recovery_goes_round():
+    clock = FakeClock()
+    rover = WalledRover(clock, checkpoints_enu=((0.0, 10.0),))
+    nav = Navigator(rover, OpenGround(), PROFILE, NavigatorConfig(time_limit_s=240.0), clock=clock)
+    events = []
+    nav.on_event = lambda e: events.append(e) if isinstance(e, dict) else None
+    res = run(nav)
+    stalls = [e for e in res.events if e["event"] == "stall"]
+    assert stalls and res.stalls >= 1
+    first = next(e for e in res.events if e["event"] == "stuck")
+    assert first["reason"] == "collision"
+    assert stalls[0]["north_m"] > 3.5  # the obstacle is remembered just ahead of the wall contact
+    assert res.status == "completed", (res.status, res.message, [e["event"] for e in res.events][-12:])
+    assert_ends_stopped(rover)
