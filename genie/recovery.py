@@ -6,6 +6,9 @@ traversability map fused over frames, the trail driven, and *dead ends*: places 
 stuck. The navigator blanks remembered dead ends out of every BEV before planning, so once a branch has
 failed the planner picks another one.
 
+Stuck means: no path for several plans, no progress along the route for a while, repeated
+collision-guard stops, or a collision the camera missed (the navigator saw the robot stall).
+
 Behaviours, in order (each one is tried once per stuck place before escalating):
 1. ``scan``: turn in place in 45° steps, replanning on a fresh frame after each, until a path toward the
    goal appears;
