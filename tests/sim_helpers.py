@@ -32,3 +32,13 @@ def exact_sim(world: World | None = None, **overrides) -> Simulator:
             data[k] = v
     data.setdefault("name", "test")
     return Simulator(parse_scenario(data), world=world if world is not None else flat_world())
+
+
+def pixel_materials(world: World, frame) -> np.ndarray:
+    """The material id under every ground pixel of a rendered frame; -1 for sky and obstacles."""
+    from genie.sim.render import GROUND
+
+    mat = np.full(frame.kind.shape, -1)
+    ground = frame.kind == GROUND
+    mat[ground] = world.material_at(frame.ground_xy[..., 0][ground], frame.ground_xy[..., 1][ground])
+    return mat

@@ -14,6 +14,7 @@ from genie.perception.classical import ClassicalConfig
 from genie.perception.data import TraversabilityDataset, check_dataset, make_splits, read_split, split_samples
 from genie.perception.metrics import intersection_union, iou, mean_iou, pooled_iou
 from tests.samtp_helpers import road_scene, write_dataset
+from tests.sim_helpers import pixel_materials
 
 
 def test_iou_against_hand_computed_cases():
@@ -159,16 +160,12 @@ def test_classical_crosses_at_a_zebra_crossing_but_not_onto_the_road():
 
     from genie.sim import materials as M
     from genie.sim.groundtruth import traversability_mask
-    from genie.sim.render import GROUND
     from genie.sim.scenarios import bundled, load_scenario
     from genie.sim.simulator import Simulator
 
     sim = Simulator(load_scenario(bundled()["03_city_junctions"]))
     frame = sim.renderer("front").render(-58.0, -102.1, math.radians(4), 10.0, lamp=False)
-    mat = np.full(frame.kind.shape, -1)
-    ground = frame.kind == GROUND
-    gx, gy = frame.ground_xy[..., 0][ground], frame.ground_xy[..., 1][ground]
-    mat[ground] = sim.world.material_at(gx, gy)
+    mat = pixel_materials(sim.world, frame)
     crossing = np.isin(mat, (M.CROSSWALK, M.PAINT))
     road = mat == M.ROAD
     assert crossing.sum() > 5000 and road.sum() > 5000  # the frame really shows both
@@ -197,7 +194,6 @@ def test_classical_keeps_the_whole_crossing_under_the_robot(pose):
     from genie.sim import materials as M
     from genie.sim.effects import FrameMotion
     from genie.sim.groundtruth import traversability_mask
-    from genie.sim.render import GROUND
     from genie.sim.scenarios import bundled, load_scenario
     from genie.sim.simulator import Simulator
 
@@ -206,9 +202,7 @@ def test_classical_keeps_the_whole_crossing_under_the_robot(pose):
     r = sim.renderer("front")
     frame = r.render(x, y, math.radians(yaw_deg), 10.0, lamp=False)
     rgb = sim.cameras["front"].effects.apply(frame.rgb, 3, FrameMotion(0.6, 0.0), None)  # noise and blur of a drive
-    mat = np.full(frame.kind.shape, -1)
-    ground = frame.kind == GROUND
-    mat[ground] = sim.world.material_at(frame.ground_xy[..., 0][ground], frame.ground_xy[..., 1][ground])
+    mat = pixel_materials(sim.world, frame)
     h = mat.shape[0]
     near = np.zeros(mat.shape, bool)
     near[int(h * 0.7) :] = True
@@ -229,17 +223,13 @@ def test_classical_remembers_the_walkway_to_leave_a_crossing():
     import math
 
     from genie.sim import materials as M
-    from genie.sim.render import GROUND
     from genie.sim.scenarios import bundled, load_scenario
     from genie.sim.simulator import Simulator
 
     sim = Simulator(load_scenario(bundled()["03_city_junctions"]))
     r = sim.renderer("front")
     far = r.render(-51.5, -102.1, math.radians(21), 10.0, lamp=False)  # on the last stripe, facing the kerb
-    ground = far.kind == GROUND
-    mat = np.full(far.kind.shape, -1)
-    mat[ground] = sim.world.material_at(far.ground_xy[..., 0][ground], far.ground_xy[..., 1][ground])
-    sidewalk = mat == M.SIDEWALK
+    sidewalk = pixel_materials(sim.world, far) == M.SIDEWALK
     assert sidewalk.sum() > 50_000
     model = ClassicalTraversability()
     assert (model.predict(far.rgb) > 0.5)[sidewalk].mean() < 0.3  # no memory yet
