@@ -102,14 +102,27 @@ class StuckDetector:
 
 
 class LocalMap:
-    """A coarse ENU map around the mission: fused traversability, the trail, dead ends, visits."""
+    """A coarse ENU map around the mission: fused traversability, the trail, dead ends, visits.
+
+    Views weigh by range: a cell seen from 2 m outweighs what the edge of the BEV said about it (far
+    rows are coarse, and at night the lamp's cone fades there), and ``nearest`` keeps the closest range
+    each cell was ever seen from, so the route planner can tell "seen to be blocked" from "looked
+    blocked from afar".
+    """
+
+    #: observations weigh 1 up to ``full_weight_m`` and fall linearly to ``far_weight`` at ``far_m``
+    full_weight_m: float = 3.0
+    far_m: float = 8.0
+    far_weight: float = 0.25
+    SEEN = 0.2  #: evidence above this counts as seen (one far sample weighs ``far_weight``)
 
     def __init__(self, size_m: float = 1200.0, resolution_m: float = 0.5, centre_xy: tuple = (0.0, 0.0)) -> None:
         n = int(round(size_m / resolution_m))
         self.n, self.res = n, resolution_m
         self.x0, self.y0 = centre_xy[0] - size_m / 2, centre_xy[1] - size_m / 2
         self.trav_sum = np.zeros((n, n), np.float32)
-        self.count = np.zeros((n, n), np.float32)
+        self.count = np.zeros((n, n), np.float32)  #: range-weighted evidence (decays as newer views arrive)
+        self.nearest = np.full((n, n), np.inf, np.float32)  #: closest range (m) each cell was seen from
         self.dead = np.zeros((n, n), bool)
         self.visits = np.zeros((n, n), np.uint16)
         self.trail: list[tuple[float, float]] = []
@@ -136,7 +149,8 @@ class LocalMap:
                 self.visits[iy, ix] = min(int(self.visits[iy, ix]) + 1, 65535)
 
     def fuse(self, bev: np.ndarray, grid: GridSpec, pose: Pose, stride: int = 3) -> None:
-        """Fold an observed BEV (NaN = unobserved) into the map (running mean, recent frames weigh more)."""
+        """Fold an observed BEV (NaN = unobserved) into the map: a running mean where recent and near views
+        weigh more (older evidence decays by up to 20 % per frame, less when the new view is far)."""
         rr, cc = np.mgrid[0 : grid.rows : stride, 0 : grid.cols : stride]
         vals = bev[rr, cc]
         fin = np.isfinite(vals)
@@ -145,17 +159,30 @@ class LocalMap:
         xr, yf = grid.cell_to_xy(rr[fin], cc[fin])
         wx, wy = pose.to_world(xr, yf)
         ix, iy, ok = self.cells(wx, wy)
+        rng = np.hypot(xr, yf)[ok].astype(np.float32)
         ix, iy, v = ix[ok], iy[ok], vals[fin][ok]
-        self.trav_sum[iy, ix] *= 0.8
-        self.count[iy, ix] *= 0.8
-        np.add.at(self.trav_sum, (iy, ix), v)
-        np.add.at(self.count, (iy, ix), 1.0)
+        w = self.range_weight(rng)
+        # each cell's old evidence decays once per frame, by its nearest sample's weight
+        uniq, inv = np.unique(iy * self.n + ix, return_inverse=True)
+        d_cell = np.ones(len(uniq), np.float32)
+        np.minimum.at(d_cell, inv, 1.0 - 0.2 * w)
+        uy, ux = np.divmod(uniq, self.n)
+        self.trav_sum[uy, ux] *= d_cell
+        self.count[uy, ux] *= d_cell
+        np.add.at(self.trav_sum, (iy, ix), w * v)
+        np.add.at(self.count, (iy, ix), w)
+        np.minimum.at(self.nearest, (iy, ix), rng)
+
+    def range_weight(self, range_m: np.ndarray) -> np.ndarray:
+        """How much a view from this range counts (1 near, ``far_weight`` at the BEV's far edge)."""
+        f = np.clip((np.asarray(range_m, np.float32) - self.full_weight_m) / (self.far_m - self.full_weight_m), 0, 1)
+        return (1.0 - (1.0 - self.far_weight) * f).astype(np.float32)
 
     def traversability(self, x: np.ndarray, y: np.ndarray) -> np.ndarray:
         """Fused traversability at world points (NaN where never observed)."""
         ix, iy, ok = self.cells(x, y)
         c = self.count[iy, ix]
-        out = np.where(ok & (c > 0.5), self.trav_sum[iy, ix] / np.maximum(c, 1e-6), np.nan)
+        out = np.where(ok & (c > self.SEEN), self.trav_sum[iy, ix] / np.maximum(c, 1e-6), np.nan)
         return out.astype(np.float32)
 
     def mark_dead_end(self, x: float, y: float, radius_m: float) -> None:

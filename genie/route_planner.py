@@ -32,6 +32,11 @@ class RouteConfig:
     blocked_below: float = 0.3  #: ... below this is impassable (between: up to ``marginal_cost``)
     marginal_cost: float = 8.0
     unknown_cost: float = 2.5  #: never-seen ground: passable, at this price per metre
+    #: blocked ground is impassable only once seen from this close; seen blocked only from farther (the
+    #: BEV's coarse far rows, a lamp's fading cone) it is passable at ``far_blocked_cost`` per metre, so a
+    #: path that looked closed from afar is still worth a look, and a closer view settles it
+    confident_range_m: float = 5.0
+    far_blocked_cost: float = 5.0
     lookahead_m: float = 5.0  #: the BEV planner's goal is this far along the route
     #: keep the previous route while it is still passable and costs at most this much more than the new
     #: best one: optimistic planning otherwise flip-flops between ways round whenever a frame reveals a
@@ -83,12 +88,16 @@ class RoutePlanner:
         c = self.config
         iy0, iy1, ix0, ix1 = window
         count = m.count[iy0:iy1, ix0:ix1]
-        seen = count > 0.5
+        seen = count > m.SEEN
         t = np.where(seen, m.trav_sum[iy0:iy1, ix0:ix1] / np.maximum(count, 1e-6), 1.0)
         cost = np.full(count.shape, c.unknown_cost, np.float64)
         ramp = np.clip((c.free_above - t) / (c.free_above - c.blocked_below), 0.0, 1.0)
         cost[seen] = 1.0 + (c.marginal_cost - 1.0) * ramp[seen]
-        cost[seen & (t < c.blocked_below)] = -1.0
+        blocked = seen & (t < c.blocked_below)
+        close = m.nearest[iy0:iy1, ix0:ix1] <= c.confident_range_m
+        far = seen & ~close
+        cost[far] = np.minimum(np.where(blocked[far], c.far_blocked_cost, cost[far]), c.far_blocked_cost)
+        cost[blocked & close] = -1.0
         cost[m.dead[iy0:iy1, ix0:ix1]] = -1.0
         cost[m.visits[iy0:iy1, ix0:ix1] > 0] = 1.0  # driven: free, whatever a frame said
         return cost, seen

@@ -240,6 +240,40 @@ def test_classical_remembers_the_walkway_to_leave_a_crossing():
     assert (model.predict(far.rgb) > 0.5)[sidewalk].mean() < 0.3
 
 
+def test_classical_night_beam_rim_is_unknown_so_the_path_ahead_stays_open():
+    """dusk_lamp's start: a 2 m path lit by the robot's lamp. Where the beam's light falls off, at the
+    lamp's edge and beside the robot below the beam, the path read as a wall; the planner's footprint
+    caught it in the first half-metre and almost every candidate path was cut there (the robot turned
+    on the spot for a minute). The rim is unknown now, so most candidates along the lit path survive."""
+    import math
+
+    import cv2
+
+    from genie.navigator import NavigatorConfig
+    from genie.planning import Planner
+    from genie.robots import get_profile
+    from genie.sim.effects import FrameMotion
+    from genie.sim.scenarios import bundled, load_scenario
+    from genie.sim.simulator import Simulator
+
+    sim = Simulator(load_scenario(bundled()["04_dusk_lamp"]))
+    r = sim.renderer("front")
+    (sx, sy), yaw = sim.world.start_xy, sim.world.start_yaw
+    frame = r.render(sx + 1.9 * math.cos(yaw), sy + 1.9 * math.sin(yaw), yaw + math.radians(1.0), 0.0, lamp=True)
+    rgb = sim.cameras["front"].effects.apply(frame.rgb, 1, FrameMotion(0.6, 0.0), None)
+    cfg = NavigatorConfig()
+    projector = cfg.bev_projector(get_profile("earth_rover_zero"))
+
+    def survivors(config: ClassicalConfig) -> int:
+        p = ClassicalTraversability(config).predict(rgb)
+        bev = projector.project(cv2.resize(p, cfg.bev_image_size, interpolation=cv2.INTER_AREA)).values
+        plan = Planner().plan(np.clip(bev, 0.0, 1.0), (0.0, 6.0), cfg.bev_grid.resolution_m)
+        return len(plan.survivors) if plan.ok else 0
+
+    with_rim, without = survivors(ClassicalConfig()), survivors(ClassicalConfig(night_rim=0.0))
+    assert with_rim > 200 and with_rim > 3 * without  # measured 560 vs 58
+
+
 def test_classical_night_frame_leaves_the_dark_unknown_but_not_a_lit_obstacle():
     """At night in the rain, ground beyond the lamp's cone is noise-lifted darkness: it must come out
     unknown (NaN), not as a wall (the robot used to stand at the start with no path). A pole a metre
@@ -264,11 +298,14 @@ def test_classical_night_frame_leaves_the_dark_unknown_but_not_a_lit_obstacle():
 
     pred = ClassicalTraversability().predict(rgb)
     before = false_walls(ClassicalTraversability(ClassicalConfig(night_l=0)).predict(rgb))
-    assert false_walls(pred) < 0.8 * before  # measured 0.10 vs 0.14
+    assert false_walls(pred) < 0.7 * before  # measured 0.075 vs 0.14 (0.10 without the beam's rim unknown)
     near = (frame.kind == OBSTACLE) & (frame.depth < 5.0)
     base = np.zeros_like(near)
     for c in np.where(near.any(0))[0]:  # the bottom rows of the obstacle in each column: where it meets the ground
         b = np.where(near[:, c])[0].max()
         base[max(0, b - 10) : b + 1, c] = near[max(0, b - 10) : b + 1, c]
     assert base.sum() > 1000
-    assert np.mean(np.nan_to_num(pred[base], nan=1.0) < 0.5) > 0.75  # measured 0.83 (0.95 without the rule)
+    # measured 0.72: the rest of it is unknown, in the beam's dim rim (0.95 without the night rule); the
+    # known part votes blocked in the BEV, so the collision guard still stops at it
+    assert np.mean(np.nan_to_num(pred[base], nan=1.0) < 0.5) > 0.65
+    assert np.mean(np.nan_to_num(pred[base], nan=0.0) > 0.5) < 0.02  # none of it reads drivable

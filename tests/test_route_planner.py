@@ -11,12 +11,15 @@ from genie.recovery import LocalMap
 from genie.route_planner import Route, RouteConfig, RoutePlanner
 
 
-def paint(m: LocalMap, x0: float, y0: float, x1: float, y1: float, value: float, weight: float = 3.0) -> None:
-    """Pretend the camera saw [x0, x1] × [y0, y1] with this traversability ``weight`` times."""
+def paint(
+    m: LocalMap, x0: float, y0: float, x1: float, y1: float, value: float, weight: float = 3.0, range_m: float = 2.0
+) -> None:
+    """Pretend the camera saw [x0, x1] × [y0, y1] with this traversability ``weight`` times, from ``range_m``."""
     ix0, iy0 = m.cell(x0, y0)
     ix1, iy1 = m.cell(x1, y1)
     m.trav_sum[iy0 : iy1 + 1, ix0 : ix1 + 1] = value * weight
     m.count[iy0 : iy1 + 1, ix0 : ix1 + 1] = weight
+    m.nearest[iy0 : iy1 + 1, ix0 : ix1 + 1] = range_m
 
 
 def new_map() -> LocalMap:
@@ -105,3 +108,21 @@ def test_keeps_the_previous_route_until_it_is_blocked_or_clearly_worse():
     # a route to another goal is never kept
     other = planner.plan(m, (0.0, 1.0), (20.0, 30.0), previous=moved)
     assert other is not None and math.hypot(*(other.path_xy[-1] - (20.0, 30.0))) < 1e-6
+
+
+def test_a_wall_seen_only_from_afar_is_dear_not_closed_until_seen_close():
+    """The BEV's far rows (and a lamp's fading cone at night) can paint a narrow path shut; that is a
+    price to pay, and a close view makes it a wall."""
+    m = new_map()
+    paint(m, -30.0, 10.0, 30.0, 11.0, 0.0, range_m=7.0)  # blocked across the whole window, seen from 7 m
+    route = RoutePlanner(RouteConfig(margin_m=12.0)).plan(m, (0.0, 0.0), (0.0, 30.0))
+    assert route is not None and route.length_m < 32.0  # straight through the far-seen "wall"
+    paint(m, -30.0, 10.0, 30.0, 11.0, 0.0, range_m=2.0)  # now seen from 2 m: a wall
+    assert RoutePlanner(RouteConfig(margin_m=12.0)).plan(m, (0.0, 0.0), (0.0, 30.0)) is None
+    # with a gap to the side, the far-seen wall still costs enough to prefer a seen-free gap nearby
+    m2 = new_map()
+    paint(m2, -30.0, 10.0, 30.0, 11.0, 0.0, range_m=7.0)
+    paint(m2, 3.0, 10.0, 5.0, 11.0, 1.0, range_m=7.0)
+    via = RoutePlanner().plan(m2, (0.0, 0.0), (0.0, 30.0))
+    assert via is not None
+    assert 2.5 < float(via.path_xy[np.argmin(np.abs(via.path_xy[:, 1] - 10.5))][0]) < 5.5

@@ -55,6 +55,7 @@ class ClassicalConfig:
     dark_l: float = 14.0  # outside the region, pixels darker than this (8-bit Lab L, blurred) are NaN; 0 = off
     night_l: float = 45.0  # a frame whose median lightness is below this is a lamp-lit night frame; 0 = off
     night_rel: float = 0.4  # ... where pixels dimmer than this share of the seed's lightness are unknown
+    night_rim: float = 0.04  # ... and so is a rim this wide (share of the image width) inside the lit hull
     zebra: bool = True  # zebra crossings touching the region join it
     zebra_window: float = 0.12  # horizontal window for the stripe test, fraction of the working width
     zebra_contrast: float = 70.0  # 8-bit L between paint and asphalt within the window, at least
@@ -181,7 +182,13 @@ class ClassicalTraversability:
             cone = np.zeros_like(lit)
             if pts is not None:
                 cv2.fillConvexPoly(cone, cv2.convexHull(pts), 1)
-            sim[(cone == 0) & ~seed] = np.nan
+            if c.night_rim > 0:
+                # the rim of the beam, where the light falls off, is too dim to judge: without this the
+                # path at the lamp's edge (and beside the robot, below the beam) reads as a wall
+                k = max(3, round(c.night_rim * lab.shape[1]) | 1)
+                cone = cv2.erode(cone, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
+            unseen = cone == 0
+            sim[unseen & ~seed] = np.nan
         return sim, seed
 
     def _zebra(self, lab: np.ndarray) -> np.ndarray:
