@@ -44,6 +44,23 @@ def test_classical_finds_the_road_in_a_synthetic_scene():
         m.predict(rgb.astype(np.float32))
 
 
+def test_classical_calls_sun_clipped_ground_unknown_not_blocked():
+    """Toward a low sun the far path clips to white: no colour is left to judge it by. It used to come out
+    as an obstacle, so the map walled the path off; it must be unknown."""
+    rgb, mask = road_scene(240, 320, seed=11)
+    rgb = rgb.copy()
+    rows = slice(120, 150)  # road ahead, above the seed
+    clipped = np.zeros(mask.shape, bool)
+    clipped[rows] = mask[rows]
+    assert clipped.sum() > 1000
+    rgb[clipped] = 255
+    got = ClassicalTraversability().predict(rgb)
+    assert np.isnan(got[clipped]).mean() > 0.8
+    assert np.isfinite(got[~clipped & ~mask]).mean() > 0.9  # the rest of the scene is judged as before
+    before = ClassicalTraversability(ClassicalConfig(glare_l=0)).predict(rgb)
+    assert np.mean(np.nan_to_num(before[clipped], nan=1.0) < 0.5) > 0.8  # the old rule: an obstacle
+
+
 def test_classical_on_the_real_corridor_agrees_with_samtp(real_dir):
     rgb = np.load(real_dir / "corridor_rgb.npy")
     samtp = np.load(real_dir / "corridor_samtp_logits.npy") > 0

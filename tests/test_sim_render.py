@@ -275,3 +275,22 @@ def test_sun_bloom_and_flare_match_the_plain_chain():
     ref = reference_effects(fx, rgb, 1, FrameMotion(), sun).astype(int)
     assert got.mean() > rgb.mean() + 20  # over-exposed
     assert np.abs(got - ref).mean() < 1.0 and np.abs(got - ref).max() <= 6  # bloom resampled in two steps
+
+
+def test_effects_look_the_same_at_half_resolution():
+    """The suite renders cameras at half resolution to save time; the sun's bloom and the rain must cover
+    the same share of the frame as at full resolution (they used to be sized in pixels, so half-resolution
+    frames had a bloom of twice the relative size, 7 × the clipped pixels, and 3.5 × the rain)."""
+    w, h = ZERO.camera.width, ZERO.camera.height
+    stats = {}
+    for s in (1.0, 0.5):
+        sw, sh = int(w * s), int(h * s)
+        sun = Effects(sw, sh, Environment(7.25, "clear", 0.5), seed=2, fx_px=ZERO.camera.fx * s)
+        out = sun.apply(np.full((sh, sw, 3), 90, np.uint8), 1, FrameMotion(), (700.0 * s, 120.0 * s))
+        rain = Effects(sw, sh, Environment(15.0, "rain", 0.0), seed=2, fx_px=ZERO.camera.fx * s)
+        stats[s] = (out.mean(), (out.max(axis=2) >= 250).mean(), rain.rain.mean(), (rain.drops > 0.5).mean())
+    full, half = stats[1.0], stats[0.5]
+    assert abs(full[0] - half[0]) < 1.0  # mean brightness (measured 132.9 vs 132.9; 157.4 before)
+    assert half[1] < 1.3 * full[1]  # clipped share (1.8 % vs 1.8 %; 12 % before)
+    assert 0.7 < half[2] / full[2] < 1.4  # streak coverage (0.029 vs 0.029; 0.104 before)
+    assert 0.5 < half[3] / full[3] < 2.0  # lens-drop coverage (3.3 % vs 3.5 %; 10.9 % before)

@@ -53,6 +53,7 @@ class ClassicalConfig:
     close_px: int = 5  # morphological closing of the grown region at working resolution
     hole_frac: float = 0.02  # holes of the region smaller than this fraction of the image are filled
     dark_l: float = 14.0  # outside the region, pixels darker than this (8-bit Lab L, blurred) are NaN; 0 = off
+    glare_l: float = 248.0  # outside the region, pixels this bright (over-exposed, clipped) are NaN; 0 = off
     night_l: float = 45.0  # a frame whose median lightness is below this is a lamp-lit night frame; 0 = off
     night_rel: float = 0.4  # ... where pixels dimmer than this share of the seed's lightness are unknown
     night_rim: float = 0.04  # ... and so is a rim this wide (share of the image width) inside the lit hull
@@ -167,9 +168,13 @@ class ClassicalTraversability:
             elif self._walkways:
                 d = np.minimum(d, self._distance(f, self._walkway()))
         sim = (1.0 / (1.0 + np.exp(np.minimum(3.0 * (d - c.threshold) / c.threshold, 50.0)))).astype(np.float32)
-        if c.dark_l > 0:
+        if c.dark_l > 0 or c.glare_l > 0:
             light = cv2.GaussianBlur(lab[..., 0], (0, 0), 1.5)
-            sim[(light < c.dark_l) & ~seed] = np.nan
+            if c.dark_l > 0:
+                sim[(light < c.dark_l) & ~seed] = np.nan
+            if c.glare_l > 0:
+                # clipped by the sun (a path toward a low sun, glare): no colour left to judge
+                sim[(light >= c.glare_l) & ~seed] = np.nan
         if c.night_l > 0 and float(np.median(lab[..., 0])) < c.night_l:
             # a lamp-lit night frame: beyond the cone, rain and sensor noise lift the dark above dark_l,
             # but ground far dimmer than the lit seed is unseen, not seen to be an obstacle

@@ -6,6 +6,10 @@ from a seeded generator, so effects cost a few OpenCV calls per frame and a run 
 are stored with three channels, pre-scaled, so each is one fused OpenCV pass over the frame (no numpy
 broadcast temporaries); blur-heavy work (lens drops, bloom) runs at quarter resolution, where it is
 cheap and looks the same.
+
+Every size (streak length and density, drop radius, bloom and flare) is relative to the image width
+(given in pixels of a 1024-px-wide frame), so a camera rendered at half resolution to save time sees the
+same rain and the same sun, not drops and a bloom twice as large.
 """
 
 from __future__ import annotations
@@ -26,11 +30,16 @@ class FrameMotion:
     w: float = 0.0
 
 
+#: the frame width the effects' pixel sizes are given for
+REFERENCE_WIDTH = 1024
+
+
 class Effects:
     """Applies the link and lens artefacts for one camera size and environment."""
 
     def __init__(self, width: int, height: int, env: Environment, seed: int = 0, fx_px: float = 500.0) -> None:
         self.w, self.h, self.env, self.fx = width, height, env, fx_px
+        self.scale = s = width / REFERENCE_WIDTH
         rng = np.random.default_rng(seed + 4242)
         self.noise = rng.normal(0, 1, (height + 64, width + 64)).astype(np.float32)
         yy, xx = np.mgrid[0:height, 0:width].astype(np.float32)
@@ -39,9 +48,10 @@ class Effects:
         self.rain = None
         if env.weather == "rain":
             layer = np.zeros((height * 2, width), np.float32)
-            for _ in range(1400):
+            # streaks stay 1 px thick at any size: s × as many, s × as long keep the share of the frame they cover
+            for _ in range(max(1, round(1400 * s))):
                 x, y = rng.uniform(0, width), rng.uniform(0, height * 2)
-                length = rng.uniform(15, 60)
+                length = rng.uniform(15, 60) * s
                 cv2.line(
                     layer, (int(x), int(y)), (int(x + length * 0.12), int(y + length)), float(rng.uniform(0.3, 1)), 1
                 )
@@ -49,9 +59,13 @@ class Effects:
             drops = np.zeros((height, width), np.float32)
             for _ in range(18):
                 cv2.circle(
-                    drops, (int(rng.uniform(0, width)), int(rng.uniform(0, height))), int(rng.uniform(8, 30)), 1.0, -1
+                    drops,
+                    (int(rng.uniform(0, width)), int(rng.uniform(0, height))),
+                    max(1, int(rng.uniform(8, 30) * s)),
+                    1.0,
+                    -1,
                 )
-            self.drops = cv2.GaussianBlur(drops, (0, 0), 4)[..., None]
+            self.drops = cv2.GaussianBlur(drops, (0, 0), 4 * s)[..., None]
             # streaks pre-scaled, three channels: one scaleAdd per frame
             self._streak3 = np.repeat(self.rain[..., None] * 70.0, 3, axis=2).astype(np.float32)
             # the drop mask is exactly 0 outside the blurred circles: blend only inside their boxes
@@ -88,9 +102,10 @@ class Effects:
             # lens drops: the frame seen through a blur (sigma 5 px), quarter resolution then upsampled
             if min(w, h) >= 32:
                 small = cv2.resize(f, (w // 4, h // 4), interpolation=cv2.INTER_AREA)
-                blurred = cv2.resize(cv2.GaussianBlur(small, (0, 0), 1.15), (w, h), interpolation=cv2.INTER_LINEAR)
+                blur = cv2.GaussianBlur(small, (0, 0), 1.15 * self.scale)
+                blurred = cv2.resize(blur, (w, h), interpolation=cv2.INTER_LINEAR)
             else:  # too small to shrink
-                blurred = cv2.GaussianBlur(f, (0, 0), 5)
+                blurred = cv2.GaussianBlur(f, (0, 0), 5 * self.scale)
             for y0, y1, x0, x1 in self._drop_boxes:
                 fr, d = f[y0:y1, x0:x1], self.drops[y0:y1, x0:x1]
                 fr += (blurred[y0:y1, x0:x1] - fr) * d
@@ -99,16 +114,19 @@ class Effects:
         return cv2.multiply(f, self._vignette3, dtype=cv2.CV_8U)
 
     def _glare_layer(self, sun_px: tuple[float, float], strength: float) -> np.ndarray:
-        """Sun bloom and lens-flare ghosts, composed at quarter resolution and upsampled once."""
-        h4, w4 = self.h // 4, self.w // 4
-        small = np.zeros((self.h // 8, self.w // 8), np.float32)
-        cv2.circle(small, (int(sun_px[0] / 8), int(sun_px[1] / 8)), 3, 1.0, -1)
+        """Sun bloom and lens-flare ghosts, composed on small canvases of a fixed width (1/8 and 1/4 of the
+        reference frame's) and upsampled once: the same look at any render resolution."""
+        k8, k4 = (REFERENCE_WIDTH // 8) / self.w, (REFERENCE_WIDTH // 4) / self.w  # frame px → canvas px
+        w8, h8 = REFERENCE_WIDTH // 8, max(1, round(self.h * k8))
+        w4, h4 = REFERENCE_WIDTH // 4, max(1, round(self.h * k4))
+        small = np.zeros((h8, w8), np.float32)
+        cv2.circle(small, (int(sun_px[0] * k8), int(sun_px[1] * k8)), 3, 1.0, -1)
         bloom = cv2.resize(cv2.GaussianBlur(small, (0, 0), 9) * 9, (w4, h4), interpolation=cv2.INTER_LINEAR)
         # lens flare ghosts along the line through the image centre
         cx, cy = self.w / 2, self.h / 2
         ghosts = np.zeros((h4, w4), np.float32)
         for k, rad in ((0.5, 6), (-0.3, 10), (-0.8, 4)):
-            gx, gy = int(cx + (sun_px[0] - cx) * k) // 4, int(cy + (sun_px[1] - cy) * k) // 4
+            gx, gy = int((cx + (sun_px[0] - cx) * k) * k4), int((cy + (sun_px[1] - cy) * k) * k4)
             cv2.circle(ghosts, (gx, gy), rad, 1.0, -1, cv2.LINE_AA)
         ghosts = cv2.GaussianBlur(ghosts, (0, 0), 1.5)
         layer = bloom[..., None] * (np.array([1.0, 0.95, 0.8], np.float32) * (255 * min(1.0, strength)))
