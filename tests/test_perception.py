@@ -46,7 +46,8 @@ def test_classical_finds_the_road_in_a_synthetic_scene():
 
 def test_classical_calls_sun_clipped_ground_unknown_not_blocked():
     """Toward a low sun the far path clips to white: no colour is left to judge it by. It used to come out
-    as an obstacle, so the map walled the path off; it must be unknown."""
+    as an obstacle, so the map walled the path off; it must be unknown. Clipped ground inside the region
+    is still ground."""
     rgb, mask = road_scene(240, 320, seed=11)
     rgb = rgb.copy()
     rows = slice(120, 150)  # road ahead, above the seed
@@ -59,6 +60,46 @@ def test_classical_calls_sun_clipped_ground_unknown_not_blocked():
     assert np.isfinite(got[~clipped & ~mask]).mean() > 0.9  # the rest of the scene is judged as before
     before = ClassicalTraversability(ClassicalConfig(glare_l=0)).predict(rgb)
     assert np.mean(np.nan_to_num(before[clipped], nan=1.0) < 0.5) > 0.8  # the old rule: an obstacle
+    # a clipped patch with road all round it (the robot's lamp on a pale sidewalk) is road
+    lamp, _ = road_scene(240, 320, seed=11)
+    lamp = lamp.copy()
+    yy, xx = np.mgrid[0:240, 0:320]
+    blob = ((yy - 175) / 14.0) ** 2 + ((xx - 150) / 30.0) ** 2 < 1.0
+    assert mask[blob].all()
+    lamp[blob] = 255
+    lit = ClassicalTraversability().predict(lamp)
+    assert np.mean(np.nan_to_num(lit[blob], nan=0.0) >= 0.5) > 0.9
+
+
+def test_classical_calls_the_path_under_a_low_sun_unknown_not_blocked():
+    """glare_park at its first junction, facing the low morning sun: the bloom's yellow haze makes the
+    path ahead unlike the path under the robot, and it read as a wall (the route then had no way on).
+    Near a clipped sun, ground much brighter than the seed is unknown; nothing new reads drivable."""
+    import math
+
+    from genie.sim.effects import FrameMotion
+    from genie.sim.groundtruth import traversability_mask
+    from genie.sim.scenarios import bundled, load_scenario
+    from genie.sim.simulator import Simulator
+
+    sim = Simulator(load_scenario(bundled()["06_glare_park"]))
+    r = sim.renderer("front")
+    yaw = math.radians(4.0)
+    frame = r.render(-18.1, -39.5, yaw, 0.0, lamp=False)
+    assert r.sun_pixel(yaw) is not None  # the sun is in view
+    rgb = sim.cameras["front"].effects.apply(frame.rgb, 1, FrameMotion(0.6, 0.0), r.sun_pixel(yaw))
+    gt = traversability_mask(sim.world, frame) > 0
+
+    def false_walls_and_false_ground(config: ClassicalConfig) -> tuple[float, float]:
+        p = ClassicalTraversability(config).predict(rgb)
+        drivable = np.nan_to_num(p, nan=0.0) >= 0.5
+        walls = np.isfinite(p) & (np.nan_to_num(p, nan=1.0) < 0.5) & gt
+        return float(walls.sum() / gt.sum()), float((drivable & ~gt).sum() / max(drivable.sum(), 1))
+
+    walls, false_ground = false_walls_and_false_ground(ClassicalConfig())
+    walls_before, false_ground_before = false_walls_and_false_ground(ClassicalConfig(sun_radius=0.0))
+    assert walls < 0.75 * walls_before  # measured 0.19 vs 0.29
+    assert false_ground <= false_ground_before + 0.01
 
 
 def test_classical_on_the_real_corridor_agrees_with_samtp(real_dir):

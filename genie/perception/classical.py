@@ -54,6 +54,8 @@ class ClassicalConfig:
     hole_frac: float = 0.02  # holes of the region smaller than this fraction of the image are filled
     dark_l: float = 14.0  # outside the region, pixels darker than this (8-bit Lab L, blurred) are NaN; 0 = off
     glare_l: float = 248.0  # outside the region, pixels this bright (over-exposed, clipped) are NaN; 0 = off
+    sun_radius: float = 0.35  # ... and near a clipped sun (share of the width), pixels much brighter than
+    sun_dl: float = 25.0  # ... the seed (by this much lightness) are NaN too: washed out by the bloom
     night_l: float = 45.0  # a frame whose median lightness is below this is a lamp-lit night frame; 0 = off
     night_rel: float = 0.4  # ... where pixels dimmer than this share of the seed's lightness are unknown
     night_rim: float = 0.04  # ... and so is a rim this wide (share of the image width) inside the lit hull
@@ -174,7 +176,10 @@ class ClassicalTraversability:
                 sim[(light < c.dark_l) & ~seed] = np.nan
             if c.glare_l > 0:
                 # clipped by the sun (a path toward a low sun, glare): no colour left to judge
-                sim[(light >= c.glare_l) & ~seed] = np.nan
+                clipped = light >= c.glare_l
+                sim[clipped & ~seed] = np.nan
+                if c.sun_radius > 0:
+                    sim[self._sun_washed(light, clipped, seed) & ~seed] = np.nan
         if c.night_l > 0 and float(np.median(lab[..., 0])) < c.night_l:
             # a lamp-lit night frame: beyond the cone, rain and sensor noise lift the dark above dark_l,
             # but ground far dimmer than the lit seed is unseen, not seen to be an obstacle
@@ -195,6 +200,25 @@ class ClassicalTraversability:
             unseen = cone == 0
             sim[unseen & ~seed] = np.nan
         return sim, seed
+
+    def _sun_washed(self, light: np.ndarray, clipped: np.ndarray, seed: np.ndarray) -> np.ndarray:
+        """Pixels washed out by the sun's bloom: near a clipped sun in the upper image and much brighter
+        than the ground under the robot. The bloom adds a bright yellow haze, so the path toward a low
+        sun no longer looks like the path under the robot; that is unknown ground, not an obstacle."""
+        c = self.config
+        h, w = light.shape
+        upper = clipped.copy()
+        upper[int(0.4 * h) :] = False  # the sun is in the sky: the upper part of the frame
+        n, _labels, stats, cents = cv2.connectedComponentsWithStats(upper.astype(np.uint8), connectivity=8)
+        if n <= 1:
+            return np.zeros_like(clipped)
+        k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+        if stats[k, cv2.CC_STAT_AREA] < 0.002 * h * w:
+            return np.zeros_like(clipped)  # a few white pixels, no sun
+        sx, sy = cents[k]
+        yy, xx = np.mgrid[0:h, 0:w]
+        near = (xx - sx) ** 2 + (yy - sy) ** 2 < (c.sun_radius * w) ** 2
+        return near & (light > float(np.median(light[seed])) + c.sun_dl)
 
     def _zebra(self, lab: np.ndarray) -> np.ndarray:
         """Pixels of zebra-crossing texture: neutral colours alternating bright and dark along the row,
@@ -241,6 +265,26 @@ class ClassicalTraversability:
         fill[0] = False
         return np.where(fill[labels], 1, region).astype(np.uint8)
 
+    @staticmethod
+    def _join_clipped(region: np.ndarray, clipped: np.ndarray) -> np.ndarray:
+        """Over-exposed blobs mostly surrounded by the region join it: the robot's own lamp clipping a pale
+        sidewalk is still sidewalk. Clipped ground that runs into clipped sky (a path toward a low sun)
+        borders mostly non-region pixels and stays out (and unknown)."""
+        # grown by 2.5 % of the width: the blob's fringe (blurred features, texture) is neither clipped nor
+        # like the seed
+        k = max(3, round(0.05 * clipped.shape[1]) | 1)
+        clipped = cv2.dilate(clipped.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))) > 0
+        n, labels = cv2.connectedComponents((clipped & (region == 0)).astype(np.uint8), connectivity=4)
+        if n <= 1:
+            return region
+        grown = cv2.dilate(labels.astype(np.float32), np.ones((3, 3), np.uint8)).astype(np.int64)
+        ring = (labels == 0) & (grown > 0)
+        inside = np.bincount(grown[ring], weights=region[ring].astype(np.float64), minlength=n)
+        total = np.bincount(grown[ring], minlength=n)
+        join = inside / np.maximum(total, 1) > 0.6
+        join[0] = False
+        return np.where(join[labels], 1, region).astype(np.uint8)
+
     def predict(self, rgb: np.ndarray) -> np.ndarray:
         rgb = check_rgb(rgb)
         h, w = rgb.shape[:2]
@@ -270,6 +314,8 @@ class ClassicalTraversability:
             region = cv2.morphologyEx(region, cv2.MORPH_CLOSE, k)
         if self.config.hole_frac > 0:
             region = self._fill_small_holes(region)
+        if self.config.glare_l > 0:
+            region = self._join_clipped(region, cv2.GaussianBlur(lab[..., 0], (0, 0), 1.5) >= self.config.glare_l)
         out = np.where(region > 0, 0.5 + 0.5 * np.nan_to_num(sim, nan=0.0), 0.45 * sim).astype(np.float32)
         if zebra is not None:
             on = zebra & (region > 0)
