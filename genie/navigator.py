@@ -110,7 +110,8 @@ class NavigatorConfig:
     stale_frame_abort_s: float = 20.0  #: ... this long: end the run
     link_timeout_s: float = 8.0  #: no successful request this long: end the run (lost link)
     time_limit_s: float | None = None
-    lamp: int | None = None  #: 1 = lamp on (night), None = leave it
+    #: 1 = lamp on (night; the local map then weighs views by range, see LocalMap), None = leave it
+    lamp: int | None = None
     #: with no free path, creep along the free start of the candidate that gets furthest toward the goal
     creep_when_no_path: bool = True
     #: a stall (driving forward at >= stall_cmd_mps while the rover reports < stall_speed_mps for
@@ -578,7 +579,7 @@ class Navigator:
         if at is not None:
             odom, pose = at
             assert self.map is not None
-            self.map.fuse(bev, self.cfg.bev_grid, pose)
+            self.map.fuse(bev, self.cfg.bev_grid, pose, ranged=self.cfg.lamp == 1)
             self._update_route()
             bev_plan = self.map.apply_memory(bev, self.cfg.bev_grid, pose)
             goal_world = self._goal_world()

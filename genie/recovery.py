@@ -104,13 +104,14 @@ class StuckDetector:
 class LocalMap:
     """A coarse ENU map around the mission: fused traversability, the trail, dead ends, visits.
 
-    Views weigh by range: a cell seen from 2 m outweighs what the edge of the BEV said about it (far
-    rows are coarse, and at night the lamp's cone fades there), and ``nearest`` keeps the closest range
-    each cell was ever seen from, so the route planner can tell "seen to be blocked" from "looked
-    blocked from afar".
+    At night (``fuse(..., ranged=True)``) views weigh by range: a cell seen from 2 m outweighs what the
+    fading edge of the lamp's beam said about it, and ``nearest`` keeps the closest range each cell was
+    seen from, so the route planner can tell "seen to be blocked" from "looked blocked at the edge of
+    the light". By day every view counts fully and as close (the camera sees the whole BEV well, and
+    softening far obstacles there let routes cut across roads seen from the sidewalk).
     """
 
-    #: observations weigh 1 up to ``full_weight_m`` and fall linearly to ``far_weight`` at ``far_m``
+    #: ranged views weigh 1 up to ``full_weight_m`` and fall linearly to ``far_weight`` at ``far_m``
     full_weight_m: float = 3.0
     far_m: float = 8.0
     far_weight: float = 0.25
@@ -148,9 +149,10 @@ class LocalMap:
             if ok:
                 self.visits[iy, ix] = min(int(self.visits[iy, ix]) + 1, 65535)
 
-    def fuse(self, bev: np.ndarray, grid: GridSpec, pose: Pose, stride: int = 3) -> None:
-        """Fold an observed BEV (NaN = unobserved) into the map: a running mean where recent and near views
-        weigh more (older evidence decays by up to 20 % per frame, less when the new view is far)."""
+    def fuse(self, bev: np.ndarray, grid: GridSpec, pose: Pose, stride: int = 3, ranged: bool = False) -> None:
+        """Fold an observed BEV (NaN = unobserved) into the map: a running mean where recent views weigh
+        more (old evidence decays by 20 % per frame); ``ranged`` (night): near views weigh more too, a
+        far view decays old evidence less, and each cell's closest viewing range is kept."""
         rr, cc = np.mgrid[0 : grid.rows : stride, 0 : grid.cols : stride]
         vals = bev[rr, cc]
         fin = np.isfinite(vals)
@@ -159,8 +161,15 @@ class LocalMap:
         xr, yf = grid.cell_to_xy(rr[fin], cc[fin])
         wx, wy = pose.to_world(xr, yf)
         ix, iy, ok = self.cells(wx, wy)
-        rng = np.hypot(xr, yf)[ok].astype(np.float32)
         ix, iy, v = ix[ok], iy[ok], vals[fin][ok]
+        if not ranged:
+            self.trav_sum[iy, ix] *= 0.8  # once per cell (fancy indexing), however many samples land in it
+            self.count[iy, ix] *= 0.8
+            np.add.at(self.trav_sum, (iy, ix), v)
+            np.add.at(self.count, (iy, ix), 1.0)
+            self.nearest[iy, ix] = 0.0
+            return
+        rng = np.hypot(xr, yf)[ok].astype(np.float32)
         w = self.range_weight(rng)
         # each cell's old evidence decays once per frame, by its nearest sample's weight
         uniq, inv = np.unique(iy * self.n + ix, return_inverse=True)

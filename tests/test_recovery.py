@@ -82,18 +82,28 @@ def test_local_map_fuses_trail_and_forgets_on_request():
     assert m.clear_dead_ends_near(0.0, 4.0, 3.0) == 1 and not m.is_dead(np.array([0.0]), np.array([5.5]))[0]
 
 
-def test_local_map_near_views_outweigh_far_ones():
-    """A cell that looked blocked at the BEV's far edge and free from 2 m reads free, and a later far
-    glance barely moves a near view; the closest range each cell was seen from is kept."""
-    m = LocalMap(size_m=100)
+def test_local_map_at_night_near_views_outweigh_far_ones():
+    """At night a cell that looked blocked at the beam's fading edge and free from 2 m reads free, a later
+    far glance barely moves a near view, and the closest range each cell was seen from is kept. By day
+    every view counts fully and as close."""
     g = GridSpec(120, 120, 8.0 / 120)
     p_far, p_near = pose(0.0, -5.0), pose(0.0, 1.0)  # facing north, the cell at y = 3 is 8 m / 2 m ahead
     cell = (np.array([0.0]), np.array([2.9]))
-    m.fuse(np.zeros(g.shape, np.float32), g, p_far)
+    zeros, ones = np.zeros(g.shape, np.float32), np.ones(g.shape, np.float32)
+    m = LocalMap(size_m=100)
+    ix, iy = m.cell(0.0, 2.9)
+    m.fuse(zeros, g, p_far, ranged=True)
     assert float(m.traversability(*cell)[0]) < 0.05
-    assert 7.0 < float(m.nearest[m.cell(0.0, 2.9)[1], m.cell(0.0, 2.9)[0]]) < 8.1
-    m.fuse(np.ones(g.shape, np.float32), g, p_near)
+    assert 7.0 < float(m.nearest[iy, ix]) < 8.1
+    m.fuse(ones, g, p_near, ranged=True)
     assert float(m.traversability(*cell)[0]) > 0.75  # one near view outweighs the far one
-    m.fuse(np.zeros(g.shape, np.float32), g, p_far)
+    m.fuse(zeros, g, p_far, ranged=True)
     assert float(m.traversability(*cell)[0]) > 0.6  # and a far glance afterwards does not undo it
-    assert float(m.nearest[m.cell(0.0, 2.9)[1], m.cell(0.0, 2.9)[0]]) < 2.2
+    assert float(m.nearest[iy, ix]) < 2.2
+    day = LocalMap(size_m=100)
+    day.fuse(zeros, g, p_far)
+    day.fuse(ones, g, p_near)
+    assert 0.5 < float(day.traversability(*cell)[0]) < 0.6  # a plain running mean
+    day.fuse(zeros, g, p_far)
+    assert float(day.traversability(*cell)[0]) < 0.5
+    assert float(day.nearest[iy, ix]) == 0.0  # by day, whatever was seen counts as seen close
