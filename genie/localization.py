@@ -62,6 +62,8 @@ class LocalizationConfig:
     #: after this many consecutive rejected fixes that agree within gps_agree_m, re-anchor on GPS
     gps_reanchor_after: int = 6
     gps_agree_m: float = 4.0
+    #: after the navigator reports a slip (a stall), fixes are let through for this long
+    distrust_s: float = 3.0
     #: a gyro sample this close in time to an odometry row replaces its wheel-derived turn rate (the
     #: SDK reports the gyro once per 2 s, so a sample says nothing about the turn rate a second later)
     gyro_max_age_s: float = 0.15
@@ -145,6 +147,7 @@ class Localizer:
         self._last_compass: float | None = None
         self._rejects: list[np.ndarray] = []
         self._compass_rejects: list[float] = []
+        self._distrust: tuple[float, float] | None = None  #: (until rover time, position sigma m)
         self._cmd = (0.0, 0.0)
         self.v = 0.0
         self.w = 0.0
@@ -202,6 +205,14 @@ class Localizer:
         mid = o[2] + 0.5 * self.w * dt
         o += (self.v * math.cos(mid) * dt, self.v * math.sin(mid) * dt, self.w * dt)
         return o
+
+    def distrust_odometry(self, sigma_m: float) -> None:
+        """The wheels slipped (the robot pushed against something): the odometry of the last seconds is
+        wrong by up to about ``sigma_m``, so widen the position uncertainty and let the next GPS fix
+        through the jump gate instead of rejecting the truth as a jump."""
+        if self._have_xy and self.t is not None:
+            # for a few seconds: the fixes in flight still show where the robot was before the slip
+            self._distrust = (self.t + self.cfg.distrust_s, float(sigma_m))
 
     def command_hint(self, linear: float, angular: float) -> None:
         """The last command sent (drives the motion model when the rover reports no wheel rpms)."""
@@ -353,6 +364,13 @@ class Localizer:
             self._have_xy = True
             self.stats.gps_accepted += 1
             return
+        if self._distrust is not None:
+            until, sigma = self._distrust
+            if self.t is not None and self.t <= until:
+                for i in (0, 1):  # at least this uncertain until the window ends
+                    self.P[i, i] = max(self.P[i, i], sigma**2)
+            else:
+                self._distrust = None
         H = np.zeros((2, N_STATE))
         H[0, 0] = H[1, 1] = H[0, 4] = H[1, 5] = 1.0
         innov = z - self.x[:2] - self.x[4:6]

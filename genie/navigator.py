@@ -792,6 +792,8 @@ class Navigator:
         x, y = pose.east_m + ahead * math.cos(pose.yaw_rad), pose.north_m + ahead * math.sin(pose.yaw_rad)
         if self.map is not None:
             self.map.mark_dead_end(x, y, 0.5)
+        # the wheels may have turned all along: odometry over the stall is not to be trusted
+        self.loc.distrust_odometry(max(1.0, self.cmd.linear * cfg.control.nominal_speed_mps * cfg.stall_s))
         self.stuck.on_collision()
         self._event("stall", east_m=round(x, 2), north_m=round(y, 2))
 

@@ -24,7 +24,7 @@ def telemetry(d: dict) -> Telemetry:
     )  # fmt: skip
 
 
-def drive(sim: Simulator, seconds: float, teleport_at: float | None = None):
+def drive(sim: Simulator, seconds: float, teleport_at: float | None = None, distrust_m: float | None = None):
     """Drive a wavy course; return (EKF errors, raw GPS errors, yaw errors in degrees, localizer)."""
     p = sim.profile
     origin = LocalFrame(*sim.world.frame.to_latlon(0.0, 0.0))
@@ -40,6 +40,8 @@ def drive(sim: Simulator, seconds: float, teleport_at: float | None = None):
         if teleport_at is not None and abs(t - teleport_at) < 0.05:
             s = sim.state
             sim.teleport(s.x + 15.0, s.y, s.yaw)  # a push the odometry never saw
+            if distrust_m is not None:
+                loc.distrust_odometry(distrust_m)  # ... but the navigator saw the robot stall
         d = sim.data()
         if not d:
             continue
@@ -94,6 +96,16 @@ def test_reanchors_after_an_unseen_displacement():
     err, _, _, loc = drive(sim, 60, teleport_at=30.0)
     assert loc.stats.gps_reanchored >= 1
     assert err[-50:].mean() < 3.0  # back on track within seconds of re-anchoring
+
+
+def test_distrusting_odometry_after_a_stall_lets_gps_through_at_once():
+    """After a stall the navigator tells the filter its odometry is off: the next fixes are fused at once
+    instead of being rejected as jumps until enough of them agree."""
+    err_plain, _, _, plain = drive(_sim(gps_jump_prob=0.0), 40, teleport_at=30.0)
+    err, _, _, told = drive(_sim(gps_jump_prob=0.0), 40, teleport_at=30.0, distrust_m=16.0)
+    assert told.stats.gps_reanchored == 0 and plain.stats.gps_reanchored >= 1
+    k = len(err) - 95  # samples from ~0.5 s after the push on (t >= 10 s kept, 10 per second)
+    assert err[k : k + 50].mean() < 0.5 * err_plain[k : k + 50].mean()
 
 
 def test_not_ready_until_fix_and_heading():
