@@ -31,13 +31,7 @@ class RouteConfig:
     free_above: float = 0.6  #: fused traversability at or above this costs 1 per metre
     blocked_below: float = 0.3  #: ... below this is impassable (between: up to ``marginal_cost``)
     marginal_cost: float = 8.0
-    unknown_cost: float = 2.5  #: never-seen ground: passable, at this price per metre (at least)
-    #: ... or dearer where little of what was seen is free: unknown ground costs 1 / (share of the seen
-    #: cells in the window that are free), clipped to [unknown_cost, max_unknown_cost]. In a park whose
-    #: paths run through grass, a route across never-seen ground is a bet that rarely pays; in a city
-    #: of sidewalks the price stays as it was
-    adaptive_unknown: bool = True
-    max_unknown_cost: float = 6.0
+    unknown_cost: float = 2.5  #: never-seen ground: passable, at this price per metre
     #: blocked ground is impassable only once seen from this close; seen blocked only from farther (at
     #: night, the lamp's fading beam: LocalMap keeps ranges only then) it is passable at
     #: ``far_blocked_cost`` per metre, so a path that looked closed is still worth a look, and a closer
@@ -97,7 +91,7 @@ class RoutePlanner:
         count = m.count[iy0:iy1, ix0:ix1]
         seen = count > m.SEEN
         t = np.where(seen, m.trav_sum[iy0:iy1, ix0:ix1] / np.maximum(count, 1e-6), 1.0)
-        cost = np.full(count.shape, self.unknown_price(t, seen), np.float64)
+        cost = np.full(count.shape, c.unknown_cost, np.float64)
         ramp = np.clip((c.free_above - t) / (c.free_above - c.blocked_below), 0.0, 1.0)
         cost[seen] = 1.0 + (c.marginal_cost - 1.0) * ramp[seen]
         blocked = seen & (t < c.blocked_below)
@@ -108,14 +102,6 @@ class RoutePlanner:
         cost[m.dead[iy0:iy1, ix0:ix1]] = -1.0
         cost[m.visits[iy0:iy1, ix0:ix1] > 0] = 1.0  # driven: free, whatever a frame said
         return cost, seen
-
-    def unknown_price(self, t: np.ndarray, seen: np.ndarray) -> float:
-        """Cost per metre of never-seen ground, from how much of the seen ground was free."""
-        c = self.config
-        if not c.adaptive_unknown or seen.sum() < 200:
-            return c.unknown_cost
-        free_share = float(np.mean(t[seen] >= c.free_above))
-        return float(np.clip(1.0 / max(free_share, 1e-3), c.unknown_cost, c.max_unknown_cost))
 
     def plan(
         self,

@@ -123,30 +123,6 @@ def test_a_wall_seen_only_from_afar_is_dear_not_closed_until_seen_close():
     m2 = new_map()
     paint(m2, -30.0, 10.0, 30.0, 11.0, 0.0, range_m=7.0)
     paint(m2, 3.0, 10.0, 5.0, 11.0, 1.0, range_m=7.0)
-    via = RoutePlanner(RouteConfig(adaptive_unknown=False)).plan(m2, (0.0, 0.0), (0.0, 30.0))
+    via = RoutePlanner().plan(m2, (0.0, 0.0), (0.0, 30.0))
     assert via is not None
     assert 2.5 < float(via.path_xy[np.argmin(np.abs(via.path_xy[:, 1] - 10.5))][0]) < 5.5
-
-
-def test_never_seen_ground_is_dearer_where_little_of_what_was_seen_is_free():
-    """A park: a path leaves the start east, runs north and comes back west to the goal (80 m), through
-    grass seen blocked on both sides; the straight line north (30 m) crosses never-seen ground. With most
-    of the seen ground blocked, unseen ground is priced as likely grass and the route keeps to the path;
-    priced flat (2.5 per metre: 75), it cuts across the unknown."""
-    m = new_map()
-    paint(m, -30.0, -4.0, 40.0, -0.6, 0.0)  # grass seen round the start and along the path's first leg,
-    paint(m, 1.5, 0.6, 40.0, 3.0, 0.0)  # except straight ahead of the start, where nothing was seen
-    paint(m, -30.0, 0.6, -1.0, 3.0, 0.0)
-    paint(m, 26.0, 3.0, 40.0, 32.0, 0.0)  # grass east of the path's second leg
-    paint(m, -0.5, -0.5, 25.5, 0.5, 1.0)  # the path: east 25 m ...
-    paint(m, 24.5, -0.5, 25.5, 30.5, 1.0)  # ... north 30 m ...
-    paint(m, 0.0, 29.5, 25.5, 30.5, 1.0)  # ... west to the goal
-    planner, flat = RoutePlanner(), RoutePlanner(RouteConfig(adaptive_unknown=False))
-    seen = m.count > 0.5
-    t = np.where(seen, m.trav_sum / np.maximum(m.count, 1e-6), 1.0)
-    assert planner.unknown_price(t, seen) > 4.0  # most of what was seen is blocked
-    along = planner.plan(m, (0.0, 0.0), (0.0, 30.0))
-    across = flat.plan(m, (0.0, 0.0), (0.0, 30.0))
-    assert along is not None and across is not None
-    assert along.length_m > 75.0 and along.unknown_fraction < 0.1  # round by the path
-    assert across.length_m < 35.0 and across.unknown_fraction > 0.5  # straight across the unknown
