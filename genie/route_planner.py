@@ -96,8 +96,9 @@ class RoutePlanner:
         cost[seen] = 1.0 + (c.marginal_cost - 1.0) * ramp[seen]
         blocked = seen & (t < c.blocked_below)
         close = m.nearest[iy0:iy1, ix0:ix1] <= c.confident_range_m
-        far = seen & ~close
-        cost[far] = np.minimum(np.where(blocked[far], c.far_blocked_cost, cost[far]), c.far_blocked_cost)
+        far = seen & ~close  # seen only from afar: never dearer than far_blocked_cost
+        cost[far] = np.minimum(cost[far], c.far_blocked_cost)
+        cost[blocked & far] = c.far_blocked_cost
         cost[blocked & close] = -1.0
         cost[m.dead[iy0:iy1, ix0:ix1]] = -1.0
         cost[m.visits[iy0:iy1, ix0:ix1] > 0] = 1.0  # driven: free, whatever a frame said

@@ -136,7 +136,8 @@ class ClassicalTraversability:
 
     def similarity(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(similarity in [0,1], seed mask) at working resolution; pixels too dark to judge are NaN."""
-        return self._similarity(self._lab(rgb))
+        lab = self._lab(rgb)
+        return self._similarity(lab, light=self._light(lab))
 
     def _seed_mask(self, shape: tuple[int, int]) -> np.ndarray:
         c = self.config
@@ -154,9 +155,17 @@ class ClassicalTraversability:
         d2 = np.einsum("ni,ij,nj->n", diff, icov.astype(np.float32), diff).reshape(f.shape[:2])
         return np.sqrt(np.maximum(d2, 0.0))
 
-    def _similarity(self, lab: np.ndarray, on_crossing: bool | None = None) -> tuple[np.ndarray, np.ndarray]:
+    @staticmethod
+    def _light(lab: np.ndarray) -> np.ndarray:
+        """Blurred lightness: what the dark, clipped and sun-washed tests judge (one blur per frame)."""
+        return cv2.GaussianBlur(lab[..., 0], (0, 0), 1.5)
+
+    def _similarity(
+        self, lab: np.ndarray, on_crossing: bool | None = None, light: np.ndarray | None = None
+    ) -> tuple[np.ndarray, np.ndarray]:
         """``on_crossing``: None = a single image (no memory); else whether the seed lies on a crossing,
-        which decides whether this seed is remembered as the walkway or the remembered one is used too."""
+        which decides whether this seed is remembered as the walkway or the remembered one is used too.
+        ``light``: :meth:`_light` of ``lab`` (needed when ``dark_l`` or ``glare_l`` is on)."""
         c = self.config
         f = self._features(lab)
         seed = self._seed_mask(lab.shape[:2])
@@ -171,7 +180,7 @@ class ClassicalTraversability:
                 d = np.minimum(d, self._distance(f, self._walkway()))
         sim = (1.0 / (1.0 + np.exp(np.minimum(3.0 * (d - c.threshold) / c.threshold, 50.0)))).astype(np.float32)
         if c.dark_l > 0 or c.glare_l > 0:
-            light = cv2.GaussianBlur(lab[..., 0], (0, 0), 1.5)
+            assert light is not None
             if c.dark_l > 0:
                 sim[(light < c.dark_l) & ~seed] = np.nan
             if c.glare_l > 0:
@@ -197,8 +206,7 @@ class ClassicalTraversability:
                 # path at the lamp's edge (and beside the robot, below the beam) reads as a wall
                 k = max(3, round(c.night_rim * lab.shape[1]) | 1)
                 cone = cv2.erode(cone, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
-            unseen = cone == 0
-            sim[unseen & ~seed] = np.nan
+            sim[(cone == 0) & ~seed] = np.nan
         return sim, seed
 
     def _sun_washed(self, light: np.ndarray, clipped: np.ndarray, seed: np.ndarray) -> np.ndarray:
@@ -291,7 +299,8 @@ class ClassicalTraversability:
         lab = self._lab(rgb)
         zebra = self._zebra(lab) if self.config.zebra else None
         on_crossing = zebra is not None and zebra[self._seed_mask(zebra.shape)].mean() >= self.config.zebra_seed
-        sim, seed = self._similarity(lab, on_crossing)
+        light = self._light(lab)
+        sim, seed = self._similarity(lab, on_crossing, light)
         dark = np.isnan(sim)
         cand = (np.nan_to_num(sim, nan=0.0) >= 0.5).astype(np.uint8)
         if zebra is not None:
@@ -315,7 +324,7 @@ class ClassicalTraversability:
         if self.config.hole_frac > 0:
             region = self._fill_small_holes(region)
         if self.config.glare_l > 0:
-            region = self._join_clipped(region, cv2.GaussianBlur(lab[..., 0], (0, 0), 1.5) >= self.config.glare_l)
+            region = self._join_clipped(region, light >= self.config.glare_l)
         out = np.where(region > 0, 0.5 + 0.5 * np.nan_to_num(sim, nan=0.0), 0.45 * sim).astype(np.float32)
         if zebra is not None:
             on = zebra & (region > 0)
