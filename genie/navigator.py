@@ -50,6 +50,7 @@ from genie.recovery import LocalMap, RecoveryConfig, RecoveryPlanner, StuckDetec
 from genie.robots import RobotProfile
 from genie.route_planner import Route, RouteConfig, RoutePlanner
 from genie.rover.base import Frame, MissionNotStarted, Rover, RoverError, RoverUnavailable, Telemetry
+from genie.wall_cue import WallCue, WallCueConfig
 
 STATUSES = ("completed", "timeout", "cancelled", "error", "lost_link", "stale_frames", "stuck", "flipped")
 _RADIUS_RE = re.compile(r"within\s+([0-9.]+)\s*met", re.I)
@@ -95,6 +96,8 @@ class NavigatorConfig:
     bev_grid: GridSpec = field(default_factory=lambda: GridSpec(120, 120, 8.0 / 120))
     #: traversability is resized to this (w, h) before the BEV projection (the projector is built for it)
     bev_image_size: tuple[int, int] = (256, 144)
+    #: ground cannot rise above the horizon: traversable surfaces that do are walls (None = off)
+    wall_cue: WallCueConfig | None = field(default_factory=WallCueConfig)
     # collision guard: the near-front box, and how much of it may read low traversability
     guard_distance_m: float = 0.8
     guard_margin_m: float = 0.05
@@ -252,6 +255,9 @@ class Navigator:
         self.on_event, self.on_cycle, self.on_intervention = on_event, on_cycle, on_intervention
         self.vlm = vlm
         self.projector = self.cfg.bev_projector(profile)
+        self.wall_cue = (
+            WallCue(self.projector.camera, profile.mount, self.cfg.wall_cue) if self.cfg.wall_cue is not None else None
+        )
         self.loc = Localizer(
             None, self.cfg.localization, OdometryConfig.for_profile(profile.name, profile.footprint_width_m)
         )
@@ -564,6 +570,12 @@ class Navigator:
         trav = np.asarray(await self._traversability(frame), np.float32)
         w, h = self.cfg.bev_image_size
         small = cv2.resize(trav, (w, h), interpolation=cv2.INTER_AREA)
+        if self.wall_cue is not None:
+            wall = self.wall_cue.walls(cv2.resize(frame.image, (w, h), interpolation=cv2.INTER_AREA), small)
+            if wall.any():
+                small[wall] = 0.0
+                full = cv2.resize(wall.astype(np.uint8), trav.shape[::-1], interpolation=cv2.INTER_NEAREST) > 0
+                trav = np.where(full, 0.0, trav).astype(np.float32)  # the overlay shows what the planner saw
         bev = np.clip(self.projector.project(small).values, 0.0, 1.0)
         guard = self._guard(bev)
         if guard and not self.guard_active:
