@@ -46,6 +46,9 @@ class ControlConfig:
     nominal_speed_mps: float = 1.1  #: speed at linear = 1 (Earth Rover top speed ~4 km/h)
     nominal_yaw_rate_rps: float = 1.4  #: turn rate at angular = 1 (assumed)
     max_linear: float = 0.85
+    #: top speed in both modes: a kerb or ramp taken faster than ~0.8 m/s can tip a small rover over
+    #: (the simulator's curb rule says so too), and no mask tells a kerb line from the paving joints
+    cruise_speed_mps: float = 0.75
     min_linear: float = 0.25  #: below this a skid-steer base barely moves
     max_angular: float = 0.8
     heading_gain: float = 1.8  #: desired turn rate (rad/s) per radian of heading error
@@ -149,7 +152,7 @@ class ContinuousController:
             return turn_command(b, cfg, "turn toward path")
         ld2 = float(target[0] ** 2 + target[1] ** 2)
         curvature = 2.0 * (-float(target[0])) / max(ld2, 1e-6)  # + = left
-        v = cfg.max_linear * cfg.nominal_speed_mps
+        v = min(cfg.max_linear * cfg.nominal_speed_mps, cfg.cruise_speed_mps)
         v *= float(np.clip(free_m / cfg.slow_distance_m, 0.0, 1.0))
         v *= 1.0 / (1.0 + max(frame_age_s, 0.0) / cfg.latency_slowdown_s)
         v /= 1.0 + 1.5 * abs(curvature)
@@ -204,7 +207,7 @@ class StopAndGoController:
         if self.state == "advance":
             if np.hypot(*(odom[:2] - self.start_xy)) >= cfg.step_m:
                 return self._stop(now_t, "advanced one step")
-            v = cfg.max_linear * cfg.nominal_speed_mps * 0.8
+            v = min(cfg.max_linear * cfg.nominal_speed_mps * 0.8, cfg.cruise_speed_mps)
             return twist_to_command(v, cfg.heading_gain * b, cfg, "advance")
         return Command(0.0, 0.0, "wait for plan")
 

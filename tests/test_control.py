@@ -30,6 +30,8 @@ def test_pursuit_turns_toward_the_path_and_limits_speed():
     straight = c.command(arc(0.0), free_m=8.0, frame_age_s=0.1)
     assert right.angular < 0 < left.angular and straight.angular == pytest.approx(0.0, abs=1e-9)
     assert straight.linear > right.linear > 0  # curvature slows it down
+    cfg = ControlConfig()  # never faster than the cruise cap, the speed a kerb can be taken at
+    assert straight.linear * cfg.nominal_speed_mps == pytest.approx(cfg.cruise_speed_mps / (1 + 0.1 / 0.8), rel=1e-6)
     near = c.command(arc(0.0), free_m=1.0, frame_age_s=0.1)
     stale = c.command(arc(0.0), free_m=8.0, frame_age_s=1.5)
     assert near.linear < straight.linear and stale.linear < straight.linear
