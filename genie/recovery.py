@@ -50,7 +50,9 @@ class RecoveryConfig:
     branch_follow_m: float = 6.0
     tried_heading_rad: float = math.radians(35.0)
     same_place_m: float = 6.0  #: a stuck event this close to the last one escalates
-    max_attempts: int = 6  #: recoveries at one place before asking for an intervention
+    #: recoveries at one place before asking for an intervention (an intervention costs points, and a
+    #: run without an operator ends there: each further backtrack walls off one more dead end)
+    max_attempts: int = 10
 
 
 class StuckDetector:
@@ -281,9 +283,10 @@ class RecoveryPlanner:
         if p.attempts > c.max_attempts:
             behaviour = "intervention"
         else:
-            # scan first; then alternate backtrack / branch (each backtrack marks one more dead end)
-            order = ["scan", "backtrack", "branch", "backtrack", "branch", "scan"]
-            behaviour = order[min(p.attempts - 1, len(order) - 1)]
+            # scan first; then alternate backtrack / branch (each backtrack marks one more dead end), and
+            # scan again every fifth time
+            order = ["scan", "backtrack", "branch", "backtrack", "branch"]
+            behaviour = order[(p.attempts - 1) % len(order)]
         p.history.append(behaviour)
         self.events.append({"reason": reason, "behaviour": behaviour, "x": x, "y": y, "attempt": p.attempts})
         return behaviour

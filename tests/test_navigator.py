@@ -439,16 +439,16 @@ def test_the_route_over_the_remembered_map_leads_round_a_wall_the_bev_cannot_see
 
 
 class WalledRover(FakeRover):
-    """An invisible wall across the way at y = 4 m (|x| < 1.5 m): the camera shows open ground, the
-    rover just stops moving when it reaches it."""
+    """An invisible wall across the way at y = 4 m (|x| < 1.5 m, 0.6 m thick, robot's half-length
+    included): the camera shows open ground, the rover just stops moving when it meets it, from
+    either side."""
 
     def _advance(self) -> None:
+        x, y = self.x, self.y
         super()._advance()
-        if abs(self.x) < 1.5 and self.y > 4.0 - 0.3:
-            self.y = 4.0 - 0.3
-            self.blocked = True
-        else:
-            self.blocked = False
+        self.blocked = abs(self.x) < 1.5 and 3.7 < self.y < 4.3
+        if self.blocked:
+            self.x, self.y = x, y
 
     async def telemetry(self) -> Telemetry:
         import dataclasses
