@@ -367,3 +367,29 @@ def test_classical_night_frame_leaves_the_dark_unknown_but_not_a_lit_obstacle():
     # known part votes blocked in the BEV, so the collision guard still stops at it
     assert np.mean(np.nan_to_num(pred[base], nan=1.0) < 0.5) > 0.65
     assert np.mean(np.nan_to_num(pred[base], nan=0.0) > 0.5) < 0.02  # none of it reads drivable
+
+
+def test_classical_night_lamp_glint_on_wet_ground_is_unknown_not_a_wall():
+    """night_rain_mini's start: the lamp's reflection on the wet path is a white, lamp-tinted blob
+    half a metre ahead, inside the lit ground. It read as an obstacle on every frame, so the straight
+    path was always cut and the robot turned on the spot until recovery gave up. It is unknown now."""
+    import math
+
+    from genie.sim.effects import FrameMotion
+    from genie.sim.groundtruth import traversability_mask
+    from genie.sim.scenarios import bundled, load_scenario
+    from genie.sim.simulator import Simulator
+
+    sim = Simulator(load_scenario(bundled()["08_night_rain_mini"]))
+    r = sim.renderer("front")
+    (sx, sy), yaw = sim.world.start_xy, sim.world.start_yaw
+    frame = r.render(sx + 0.5 * math.cos(yaw), sy + 0.5 * math.sin(yaw), yaw, 0.0, lamp=True)
+    rgb = sim.cameras["front"].effects.apply(frame.rgb, 1, FrameMotion(0.3, 0.0), None)
+    gt = traversability_mask(sim.world, frame) > 0
+
+    def walls(pred: np.ndarray) -> float:
+        return float((np.isfinite(pred) & (np.nan_to_num(pred, nan=1.0) < 0.5) & gt).sum() / gt.sum())
+
+    with_glint = walls(ClassicalTraversability().predict(rgb))
+    without = walls(ClassicalTraversability(ClassicalConfig(night_glint_dl=0.0)).predict(rgb))
+    assert without > 0.02 and with_glint < 0.5 * without, (with_glint, without)  # measured 0.006 vs 0.067

@@ -59,6 +59,8 @@ class ClassicalConfig:
     night_l: float = 45.0  # a frame whose median lightness is below this is a lamp-lit night frame; 0 = off
     night_rel: float = 0.4  # ... where pixels dimmer than this share of the seed's lightness are unknown
     night_rim: float = 0.04  # ... and so is a rim this wide (share of the image width) inside the lit hull
+    night_glint_dl: float = 40.0  # ... and a hole in the region this much brighter than the seed (the lamp's
+    # reflection on wet ground: a white, lamp-tinted blob the robot's own light puts ahead of it); 0 = off
     zebra: bool = True  # zebra crossings touching the region join it
     zebra_window: float = 0.12  # horizontal window for the stripe test, fraction of the working width
     zebra_contrast: float = 70.0  # 8-bit L between paint and asphalt within the window, at least
@@ -189,7 +191,7 @@ class ClassicalTraversability:
                 sim[clipped & ~seed] = np.nan
                 if c.sun_radius > 0:
                     sim[self._sun_washed(light, clipped, seed) & ~seed] = np.nan
-        if c.night_l > 0 and float(np.median(lab[..., 0])) < c.night_l:
+        if self._is_night(lab):
             # a lamp-lit night frame: beyond the cone, rain and sensor noise lift the dark above dark_l,
             # but ground far dimmer than the lit seed is unseen, not seen to be an obstacle
             # (outside the lit area's convex hull: a dark obstacle standing in the cone stays an obstacle)
@@ -208,6 +210,26 @@ class ClassicalTraversability:
                 cone = cv2.erode(cone, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
             sim[(cone == 0) & ~seed] = np.nan
         return sim, seed
+
+    def _is_night(self, lab: np.ndarray) -> bool:
+        return self.config.night_l > 0 and float(np.median(lab[..., 0])) < self.config.night_l
+
+    def _glints(self, region: np.ndarray, light: np.ndarray, seed: np.ndarray) -> np.ndarray:
+        """Holes in the region far brighter than the ground under the robot: at night, the lamp's own
+        reflection on wet ground. Its colour is the lamp's, not the ground's, so it reads as an obstacle
+        half a metre ahead on every frame; it is unknown instead (the map has seen that ground from
+        farther away, before the glint moved onto it). A dark obstacle in the beam stays an obstacle."""
+        _n, labels, stats, _ = cv2.connectedComponentsWithStats((region == 0).astype(np.uint8), connectivity=4)
+        h, w = region.shape
+        x, y, bw, bh = (stats[:, i] for i in range(4))
+        hole = ~((x == 0) | (y == 0) | (x + bw == w) | (y + bh == h))
+        hole[0] = False
+        if not hole.any():
+            return np.zeros_like(seed)
+        ids = np.flatnonzero(hole)
+        bright = float(np.median(light[seed])) + self.config.night_glint_dl
+        glint = [k for k in ids if float(np.median(light[labels == k])) >= bright]
+        return np.isin(labels, glint) if glint else np.zeros_like(seed)
 
     def _sun_washed(self, light: np.ndarray, clipped: np.ndarray, seed: np.ndarray) -> np.ndarray:
         """Pixels washed out by the sun's bloom: near a clipped sun in the upper image and much brighter
@@ -330,4 +352,6 @@ class ClassicalTraversability:
             on = zebra & (region > 0)
             out[on] = np.maximum(out[on], self.config.zebra_value)
         out[dark & (region == 0)] = np.nan
+        if self.config.night_glint_dl > 0 and self._is_night(lab):
+            out[self._glints(region, light, seed)] = np.nan
         return np.clip(cv2.resize(out, (w, h), interpolation=cv2.INTER_LINEAR), 0.0, 1.0)
