@@ -271,7 +271,7 @@ def test_defect5_footprint_is_in_metres_at_any_resolution():
     assert footprint_cells(0.6, 1 / 30) == 19
     assert footprint_cells(0.6, 1 / 15) == 9
     coarse = GridSpec(rows=120, cols=120, resolution_m=1 / 15)
-    p = Planner()
+    p = Planner(PlannerConfig(narrow_footprint_m=0.0))  # the full footprint alone
     for width, ok in ((0.85, True), (0.45, False)):
         for grid in (GRID, coarse):
             m = draw(blank(grid), [(0, -1.0), (0, 20.0)], width, grid=grid)
@@ -378,3 +378,21 @@ def test_config_rejects_bad_values():
         with pytest.raises(ValueError, match=next(iter(bad))):
             PlannerConfig(**bad)
     assert replace(PlannerConfig(), beta=2.0).beta == 2.0
+
+
+@pytest.mark.parametrize(("gap_m", "narrow"), [(0.55, True), (0.8, False)])
+def test_a_gap_too_tight_for_the_full_footprint_is_tried_with_the_narrow_one(planner, gap_m, narrow):
+    """A 1.2 m corridor pinched to ``gap_m`` for 0.6 m: the full 0.6 m footprint cannot pass 0.55 m,
+    the robot (0.375 m wide) can, so the planner scores the bank again with the narrow footprint."""
+    m = corridor(1.2)
+    box(m, -0.6, -gap_m / 2, 3.0, 3.6, 0.05)
+    box(m, gap_m / 2, 0.6, 3.0, 3.6, 0.05)
+    plan = planner.plan(m, (0.0, 30.0), RES)
+    assert plan.ok and ("narrow footprint" in plan.reason) == narrow, plan.reason
+    assert plan.path_xy_m[-1, 1] > 4.0  # through the gap
+    full_only = Planner(PlannerConfig(narrow_footprint_m=0.0)).plan(m, (0.0, 30.0), RES)
+    assert full_only.ok == (not narrow)
+    too_tight = corridor(1.2)
+    box(too_tight, -0.6, -0.15, 3.0, 3.6, 0.05)
+    box(too_tight, 0.15, 0.6, 3.0, 3.6, 0.05)
+    assert planner.plan(too_tight, (0.0, 30.0), RES).status == "no_path"  # 0.3 m: not even the robot

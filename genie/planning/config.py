@@ -53,6 +53,10 @@ class PlannerConfig:
 
     # --- footprint and rejection -------------------------------------------------------------------
     footprint_m: float = 0.6  #: square footprint side (18 cells at the default 1/30 m grid)
+    #: when no candidate survives the full footprint, the bank is scored again with this narrower one
+    #: (the robot's width plus a margin): a 1 m gap between a puddle and the end of a path passes the
+    #: robot but not a 0.6 m square allowed 5 % blocked cells. 0 = off.
+    narrow_footprint_m: float = 0.45
     obstacle_cost: float = 0.5  #: a cell with cost >= this counts as blocked
     max_blocked_fraction: float = 0.05  #: reject a path when a footprint has >= this share blocked
     #: every point of every path is checked; a path is cut at its first blocked point and kept only
@@ -114,6 +118,8 @@ class PlannerConfig:
                 raise ValueError(f"PlannerConfig.{name} must be > 0, got {getattr(self, name)!r}")
         if self.path_points < 3:
             raise ValueError(f"PlannerConfig.path_points must be >= 3, got {self.path_points}")
+        if self.narrow_footprint_m < 0:
+            raise ValueError(f"PlannerConfig.narrow_footprint_m must be >= 0 (0 = off), got {self.narrow_footprint_m}")
         if not 0.0 <= self.unknown_cost <= 1.0:
             raise ValueError(f"PlannerConfig.unknown_cost must be in [0, 1], got {self.unknown_cost}")
         if not 0.0 < self.max_blocked_fraction <= 1.0:

@@ -12,6 +12,7 @@ splitting and separating branches), ``selection`` (which branch), ``plan`` (the 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from pathlib import Path
@@ -80,6 +81,14 @@ class Planner:
         maps = build_cost_maps(trav, res, cfg)
         t = _lap(timings, "cost_map", t)
         scores = score_bank(bank, maps, cfg)
+        narrow = False
+        if scores.survivors.size == 0 and 0 < cfg.narrow_footprint_m < cfg.footprint_m:
+            # nothing passes the full footprint: would the robot itself fit through?
+            narrow_cfg = dataclasses.replace(cfg, footprint_m=cfg.narrow_footprint_m)
+            narrow_maps = build_cost_maps(trav, res, narrow_cfg)
+            narrow_scores = score_bank(bank, narrow_maps, narrow_cfg)
+            if narrow_scores.survivors.size:
+                maps, scores, narrow = narrow_maps, narrow_scores, True
         costs, survivors = scores.costs, scores.survivors
         t = _lap(timings, "score", t)
 
@@ -113,7 +122,7 @@ class Planner:
             timings["total"] = (time.perf_counter() - t0) * 1e3
             return Plan(
                 status="ok",
-                reason="lowest cost + beta·goal distance",
+                reason="lowest cost + beta·goal distance" + (" (narrow footprint)" if narrow else ""),
                 path_xy_m=branch.path_xy_m.copy(),
                 path_costs=costs,
                 free_points=scores.free,
@@ -180,7 +189,8 @@ class Planner:
         timings["total"] = (time.perf_counter() - t0) * 1e3
         return Plan(
             status="ok",
-            reason=f"{len(branches)} branch(es) from {clustering.k} cluster(s)",
+            reason=f"{len(branches)} branch(es) from {clustering.k} cluster(s)"
+            + (" (narrow footprint)" if narrow else ""),
             path_xy_m=branches[chosen].path_xy_m.copy(),
             path_costs=costs,
             free_points=scores.free,
