@@ -51,7 +51,6 @@ class WallCue:
         self.band = (elevation >= c.band_deg[0]) & (elevation <= c.band_deg[1])
         #: pixels the walk may mark: below the band's lower edge (the horizon strip and the ground)
         self.below = np.nan_to_num(elevation, nan=90.0) < c.band_deg[0]
-        self.columns = np.flatnonzero(self.band.any(axis=0) & self.below.any(axis=0))
 
     def walls(self, rgb: np.ndarray, trav: np.ndarray) -> np.ndarray:
         """Bool mask (image shape) of pixels below the horizon that belong to an upright surface."""
@@ -63,20 +62,26 @@ class WallCue:
             rgb = cv2.GaussianBlur(rgb, (0, 0), c.blur_sigma)
         lab = cv2.cvtColor(rgb, cv2.COLOR_RGB2LAB).astype(np.float32)
         region = np.nan_to_num(trav, nan=0.0) >= 0.5
+        up = self.band & region
+        n_up, n_band = up.sum(axis=0), self.band.sum(axis=0)
+        upright = (n_up > 0) & (n_up >= c.min_band_share * n_band) & self.below.any(axis=0)
+        if not upright.any():
+            return np.zeros((h, w), bool)
+        # per column: the upright part's colour above the horizon (median over its band pixels)
+        vals = np.sort(np.where(up[..., None], lab, np.inf)[:, upright], axis=0)  # band pixels first
+        k = n_up[upright]
+        lo = np.take_along_axis(vals, ((k - 1) // 2)[None, :, None], axis=0)[0]
+        hi = np.take_along_axis(vals, (k // 2)[None, :, None], axis=0)[0]
+        ref = 0.5 * (lo + hi)  # (columns, 3): the median, as np.median takes it
+        sub = lab[:, upright]
+        above = np.concatenate([np.repeat(sub[:1], c.step_rows, axis=0), sub[: h - c.step_rows]], axis=0)
+        ok = (np.linalg.norm(sub - ref[None], axis=2) < c.drift_de) & (np.linalg.norm(sub - above, axis=2) < c.step_de)
+        ok &= np.isfinite(trav[:, upright])
+        below = self.below[:, upright]
+        # walk down from the horizon: rows above it pass, the run ends at the first pixel that differs
+        run = np.cumprod(ok | ~below, axis=0).astype(bool) & below
         out = np.zeros((h, w), bool)
-        for x in self.columns:
-            band = self.band[:, x]
-            up = band & region[:, x]
-            if up.sum() < c.min_band_share * band.sum() or not up.any():
-                continue
-            ref = np.median(lab[up, x], axis=0)
-            rows = np.flatnonzero(self.below[:, x])
-            col = lab[rows, x]
-            above = lab[np.maximum(rows - c.step_rows, 0), x]
-            ok = (np.linalg.norm(col - ref, axis=1) < c.drift_de) & (np.linalg.norm(col - above, axis=1) < c.step_de)
-            ok &= np.isfinite(trav[rows, x])
-            run = np.cumprod(ok).astype(bool)  # contiguous from the horizon down
-            out[rows[run], x] = True
+        out[:, upright] = run
         # a streak one column wide is a pole's or a joint's column, not a wall
         return cv2.morphologyEx(out.astype(np.uint8), cv2.MORPH_OPEN, np.ones((1, 3), np.uint8)) > 0
 
