@@ -571,7 +571,7 @@ class Navigator:
         w, h = self.cfg.bev_image_size
         small = cv2.resize(trav, (w, h), interpolation=cv2.INTER_AREA)
         if self.wall_cue is not None:
-            wall = self.wall_cue.walls(cv2.resize(frame.image, (w, h), interpolation=cv2.INTER_AREA), small)
+            wall = self.wall_cue.walls(frame.image, small)  # it resizes the frame to the BEV image size
             if wall.any():
                 small[wall] = 0.0
                 full = cv2.resize(wall.astype(np.uint8), trav.shape[::-1], interpolation=cv2.INTER_NEAREST) > 0

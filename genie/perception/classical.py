@@ -219,16 +219,11 @@ class ClassicalTraversability:
         reflection on wet ground. Its colour is the lamp's, not the ground's, so it reads as an obstacle
         half a metre ahead on every frame; it is unknown instead (the map has seen that ground from
         farther away, before the glint moved onto it). A dark obstacle in the beam stays an obstacle."""
-        _n, labels, stats, _ = cv2.connectedComponentsWithStats((region == 0).astype(np.uint8), connectivity=4)
-        h, w = region.shape
-        x, y, bw, bh = (stats[:, i] for i in range(4))
-        hole = ~((x == 0) | (y == 0) | (x + bw == w) | (y + bh == h))
-        hole[0] = False
+        labels, _stats, hole = self._holes(region)
         if not hole.any():
             return np.zeros_like(seed)
-        ids = np.flatnonzero(hole)
         bright = float(np.median(light[seed])) + self.config.night_glint_dl
-        glint = [k for k in ids if float(np.median(light[labels == k])) >= bright]
+        glint = [k for k in np.flatnonzero(hole) if float(np.median(light[labels == k])) >= bright]
         return np.isin(labels, glint) if glint else np.zeros_like(seed)
 
     def _sun_washed(self, light: np.ndarray, clipped: np.ndarray, seed: np.ndarray) -> np.ndarray:
@@ -283,17 +278,21 @@ class ClassicalTraversability:
         ok[0] = False
         return ok[labels]
 
-    def _fill_small_holes(self, region: np.ndarray) -> np.ndarray:
-        inv = (region == 0).astype(np.uint8)
-        n, labels, stats, _ = cv2.connectedComponentsWithStats(inv, connectivity=4)
-        if n <= 1:
-            return region
+    @staticmethod
+    def _holes(region: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Components of the non-region (4-connected): (labels, stats, is_hole per label). A hole is one
+        the region encloses: it touches no image border. Label 0 is the region itself, never a hole."""
+        _n, labels, stats, _ = cv2.connectedComponentsWithStats((region == 0).astype(np.uint8), connectivity=4)
         h, w = region.shape
-        x, y, bw, bh, area = (stats[:, i] for i in range(5))
-        border = (x == 0) | (y == 0) | (x + bw == w) | (y + bh == h)
-        fill = (~border) & (area < self.config.hole_frac * h * w)
-        fill[0] = False
-        return np.where(fill[labels], 1, region).astype(np.uint8)
+        x, y, bw, bh = (stats[:, i] for i in range(4))
+        hole = ~((x == 0) | (y == 0) | (x + bw == w) | (y + bh == h))
+        hole[0] = False
+        return labels, stats, hole
+
+    def _fill_small_holes(self, region: np.ndarray) -> np.ndarray:
+        labels, stats, hole = self._holes(region)
+        fill = hole & (stats[:, cv2.CC_STAT_AREA] < self.config.hole_frac * region.size)
+        return np.where(fill[labels], 1, region).astype(np.uint8) if fill.any() else region
 
     @staticmethod
     def _join_clipped(region: np.ndarray, clipped: np.ndarray) -> np.ndarray:
