@@ -332,31 +332,39 @@ def test_classical_night_beam_rim_is_unknown_so_the_path_ahead_stays_open():
     assert with_rim > 200 and with_rim > 3 * without  # measured 560 vs 58
 
 
-def test_classical_night_frame_leaves_the_dark_unknown_but_not_a_lit_obstacle():
-    """At night in the rain, ground beyond the lamp's cone is noise-lifted darkness: it must come out
-    unknown (NaN), not as a wall (the robot used to stand at the start with no path). A pole a metre
-    ahead, lit by the lamp, must still read as an obstacle."""
+def _night_rain_start(ahead_m: float, speed_mps: float):
+    """night_rain_mini's front frame ``ahead_m`` along the start heading, lamp on, with the camera's
+    effects (rain, noise) at ``speed_mps``: (frame, rgb, ground-truth drivable mask)."""
     import math
 
     from genie.sim.effects import FrameMotion
     from genie.sim.groundtruth import traversability_mask
-    from genie.sim.render import OBSTACLE
     from genie.sim.scenarios import bundled, load_scenario
     from genie.sim.simulator import Simulator
 
     sim = Simulator(load_scenario(bundled()["08_night_rain_mini"]))
-    r = sim.renderer("front")
     (sx, sy), yaw = sim.world.start_xy, sim.world.start_yaw
-    frame = r.render(sx + 4 * math.cos(yaw), sy + 4 * math.sin(yaw), yaw, 0.0, lamp=True)
-    rgb = sim.cameras["front"].effects.apply(frame.rgb, 1, FrameMotion(0.6, 0.0), None)
-    gt = traversability_mask(sim.world, frame) > 0
+    x, y = sx + ahead_m * math.cos(yaw), sy + ahead_m * math.sin(yaw)
+    frame = sim.renderer("front").render(x, y, yaw, 0.0, lamp=True)
+    rgb = sim.cameras["front"].effects.apply(frame.rgb, 1, FrameMotion(speed_mps, 0.0), None)
+    return frame, rgb, traversability_mask(sim.world, frame) > 0
 
-    def false_walls(pred: np.ndarray) -> float:
-        return float((np.isfinite(pred) & (np.nan_to_num(pred, nan=1.0) < 0.5) & gt).sum() / gt.sum())
 
+def _false_walls(pred: np.ndarray, gt: np.ndarray) -> float:
+    """Share of the drivable ground that a prediction calls a seen obstacle (NaN = unknown, not a wall)."""
+    return float((np.isfinite(pred) & (np.nan_to_num(pred, nan=1.0) < 0.5) & gt).sum() / gt.sum())
+
+
+def test_classical_night_frame_leaves_the_dark_unknown_but_not_a_lit_obstacle():
+    """At night in the rain, ground beyond the lamp's cone is noise-lifted darkness: it must come out
+    unknown (NaN), not as a wall (the robot used to stand at the start with no path). A pole a metre
+    ahead, lit by the lamp, must still read as an obstacle."""
+    from genie.sim.render import OBSTACLE
+
+    frame, rgb, gt = _night_rain_start(4.0, 0.6)
     pred = ClassicalTraversability().predict(rgb)
-    before = false_walls(ClassicalTraversability(ClassicalConfig(night_l=0)).predict(rgb))
-    assert false_walls(pred) < 0.7 * before  # measured 0.075 vs 0.14 (0.10 without the beam's rim unknown)
+    before = _false_walls(ClassicalTraversability(ClassicalConfig(night_l=0)).predict(rgb), gt)
+    assert _false_walls(pred, gt) < 0.7 * before  # measured 0.075 vs 0.14 (0.10 without the beam's rim unknown)
     near = (frame.kind == OBSTACLE) & (frame.depth < 5.0)
     base = np.zeros_like(near)
     for c in np.where(near.any(0))[0]:  # the bottom rows of the obstacle in each column: where it meets the ground
@@ -373,23 +381,7 @@ def test_classical_night_lamp_glint_on_wet_ground_is_unknown_not_a_wall():
     """night_rain_mini's start: the lamp's reflection on the wet path is a white, lamp-tinted blob
     half a metre ahead, inside the lit ground. It read as an obstacle on every frame, so the straight
     path was always cut and the robot turned on the spot until recovery gave up. It is unknown now."""
-    import math
-
-    from genie.sim.effects import FrameMotion
-    from genie.sim.groundtruth import traversability_mask
-    from genie.sim.scenarios import bundled, load_scenario
-    from genie.sim.simulator import Simulator
-
-    sim = Simulator(load_scenario(bundled()["08_night_rain_mini"]))
-    r = sim.renderer("front")
-    (sx, sy), yaw = sim.world.start_xy, sim.world.start_yaw
-    frame = r.render(sx + 0.5 * math.cos(yaw), sy + 0.5 * math.sin(yaw), yaw, 0.0, lamp=True)
-    rgb = sim.cameras["front"].effects.apply(frame.rgb, 1, FrameMotion(0.3, 0.0), None)
-    gt = traversability_mask(sim.world, frame) > 0
-
-    def walls(pred: np.ndarray) -> float:
-        return float((np.isfinite(pred) & (np.nan_to_num(pred, nan=1.0) < 0.5) & gt).sum() / gt.sum())
-
-    with_glint = walls(ClassicalTraversability().predict(rgb))
-    without = walls(ClassicalTraversability(ClassicalConfig(night_glint_dl=0.0)).predict(rgb))
+    _frame, rgb, gt = _night_rain_start(0.5, 0.3)
+    with_glint = _false_walls(ClassicalTraversability().predict(rgb), gt)
+    without = _false_walls(ClassicalTraversability(ClassicalConfig(night_glint_dl=0.0)).predict(rgb), gt)
     assert without > 0.02 and with_glint < 0.5 * without, (with_glint, without)  # measured 0.006 vs 0.067
