@@ -74,8 +74,16 @@ class Route:
         return float(self.path_xy[i, 0]), float(self.path_xy[i, 1])
 
     def ahead_of(self, xy: tuple[float, float], lookahead_m: float) -> tuple[float, float]:
-        """The point ``lookahead_m`` further along the route than where ``xy`` is."""
-        return self.point_at(self.progress_of(xy) + lookahead_m)
+        """The first route point at least ``lookahead_m`` further along the route than where ``xy`` is
+        *and* at least that far from ``xy`` in a straight line (the goal itself when none is).
+
+        Why both: the route was planned from where the robot was a second ago, and GPS noise moves the
+        robot a metre or two off it; a point only "5 m along" can then lie 2 m away, beside or behind the
+        robot, and its bearing swings by 90° with every fix (the robot spins in place chasing it)."""
+        d = np.hypot(self.path_xy[:, 0] - xy[0], self.path_xy[:, 1] - xy[1])
+        far = np.flatnonzero((self._cum >= self.progress_of(xy) + lookahead_m) & (d >= lookahead_m))
+        i = int(far[0]) if far.size else len(self.path_xy) - 1
+        return float(self.path_xy[i, 0]), float(self.path_xy[i, 1])
 
 
 class RoutePlanner:

@@ -81,6 +81,14 @@ def test_route_geometry_helpers():
     r = Route(np.array([[0.0, 0.0], [0.0, 10.0], [10.0, 10.0]]), 20.0, 0.0)
     assert r.progress_of((0.5, 9.0)) == 10.0
     assert r.ahead_of((0.5, 9.0), 10.0) == (10.0, 10.0)
+    # a route that dips round something first: the point 5 m along it is only 3.9 m from the robot,
+    # beside it; the goal is the first point past that which is 5 m away too
+    dip = np.array([[0.0, 0.0], [0.0, -2.0], [3.0, -2.0], [3.0, 0.0], [20.0, 0.0]])
+    dense = np.concatenate([np.linspace(a, b, 21)[:-1] for a, b in zip(dip[:-1], dip[1:], strict=True)] + [dip[-1:]])
+    dipped = Route(dense, 24.0, 0.0)
+    gx, gy = dipped.ahead_of((0.0, 0.5), 5.0)
+    assert gy == 0.0 and 4.9 < gx < 6.0 and math.hypot(gx, gy - 0.5) >= 5.0
+    assert dipped.ahead_of((19.0, 0.0), 5.0) == (20.0, 0.0)  # near the end: the goal itself
     assert r.point_at(100.0) == (10.0, 10.0)
     assert math.isclose(r.remaining_m((0.1, 0.1)), 20.0)
 
