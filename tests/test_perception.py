@@ -364,7 +364,7 @@ def test_classical_night_frame_leaves_the_dark_unknown_but_not_a_lit_obstacle():
     frame, rgb, gt = _night_rain_start(4.0, 0.6)
     pred = ClassicalTraversability().predict(rgb)
     before = _false_walls(ClassicalTraversability(ClassicalConfig(night_l=0)).predict(rgb), gt)
-    assert _false_walls(pred, gt) < 0.7 * before  # measured 0.075 vs 0.14 (0.10 without the beam's rim unknown)
+    assert _false_walls(pred, gt) < 0.7 * before  # measured 0.011 vs 0.14 (0.075 before the hot spot was unknown)
     near = (frame.kind == OBSTACLE) & (frame.depth < 5.0)
     base = np.zeros_like(near)
     for c in np.where(near.any(0))[0]:  # the bottom rows of the obstacle in each column: where it meets the ground
@@ -385,3 +385,8 @@ def test_classical_night_lamp_glint_on_wet_ground_is_unknown_not_a_wall():
     with_glint = _false_walls(ClassicalTraversability().predict(rgb), gt)
     without = _false_walls(ClassicalTraversability(ClassicalConfig(night_glint_dl=0.0)).predict(rgb), gt)
     assert without > 0.02 and with_glint < 0.5 * without, (with_glint, without)  # measured 0.006 vs 0.067
+    # two metres on, the beam's hot spot is no hole: it reaches into the lit path from its far edge
+    _frame, rgb, gt = _night_rain_start(2.0, 0.6)
+    with_glint = _false_walls(ClassicalTraversability().predict(rgb), gt)
+    without = _false_walls(ClassicalTraversability(ClassicalConfig(night_glint_dl=0.0)).predict(rgb), gt)
+    assert with_glint < 0.3 * without, (with_glint, without)  # measured 0.007 vs 0.093 (holes only: 0.093)

@@ -59,8 +59,8 @@ class ClassicalConfig:
     night_l: float = 45.0  # a frame whose median lightness is below this is a lamp-lit night frame; 0 = off
     night_rel: float = 0.4  # ... where pixels dimmer than this share of the seed's lightness are unknown
     night_rim: float = 0.04  # ... and so is a rim this wide (share of the image width) inside the lit hull
-    night_glint_dl: float = 40.0  # ... and a hole in the region this much brighter than the seed (the lamp's
-    # reflection on wet ground: a white, lamp-tinted blob the robot's own light puts ahead of it); 0 = off
+    night_glint_dl: float = 40.0  # ... and non-region this much brighter than the seed (the lamp's
+    # reflection and hot spot on wet ground: white, lamp-tinted blobs the robot's own light puts ahead); 0 = off
     zebra: bool = True  # zebra crossings touching the region join it
     zebra_window: float = 0.12  # horizontal window for the stripe test, fraction of the working width
     zebra_contrast: float = 70.0  # 8-bit L between paint and asphalt within the window, at least
@@ -215,16 +215,17 @@ class ClassicalTraversability:
         return self.config.night_l > 0 and float(np.median(lab[..., 0])) < self.config.night_l
 
     def _glints(self, region: np.ndarray, light: np.ndarray, seed: np.ndarray) -> np.ndarray:
-        """Holes in the region far brighter than the ground under the robot: at night, the lamp's own
-        reflection on wet ground. Its colour is the lamp's, not the ground's, so it reads as an obstacle
-        half a metre ahead on every frame; it is unknown instead (the map has seen that ground from
-        farther away, before the glint moved onto it). A dark obstacle in the beam stays an obstacle."""
-        labels, _stats, hole = self._holes(region)
-        if not hole.any():
-            return np.zeros_like(seed)
+        """Non-region far brighter than the ground under the robot: at night, the lamp's own reflection on
+        wet ground (a hole half a metre ahead) and the beam's hot spot a few metres out (reaching into
+        the region from its far edge). Their colour is the lamp's, not the ground's, so they read as an
+        obstacle on every frame; they are unknown instead (the map has seen that ground from farther
+        away, before the glint moved onto it). A dark obstacle in the beam stays an obstacle."""
         bright = float(np.median(light[seed])) + self.config.night_glint_dl
+        # the hot spot where the beam meets the ground reaches into the region from its far edge
+        out = (region == 0) & (light >= bright)
+        labels, _stats, hole = self._holes(region)
         glint = [k for k in np.flatnonzero(hole) if float(np.median(light[labels == k])) >= bright]
-        return np.isin(labels, glint) if glint else np.zeros_like(seed)
+        return out | np.isin(labels, glint) if glint else out
 
     def _sun_washed(self, light: np.ndarray, clipped: np.ndarray, seed: np.ndarray) -> np.ndarray:
         """Pixels washed out by the sun's bloom: near a clipped sun in the upper image and much brighter
