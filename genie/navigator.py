@@ -23,7 +23,7 @@ import re
 import time
 from collections import deque
 from collections.abc import Awaitable, Callable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any, Protocol
 
 import cv2
@@ -47,6 +47,7 @@ from genie.grid import GridSpec
 from genie.localization import LocalizationConfig, Localizer, OdometryConfig, Pose
 from genie.planning import Plan, Planner, PlannerConfig
 from genie.recovery import LocalMap, RecoveryConfig, RecoveryPlanner, StuckDetector
+from genie.response import CommandResponse, ResponseConfig
 from genie.robots import RobotProfile
 from genie.route_planner import Route, RouteConfig, RoutePlanner
 from genie.rover.base import Frame, MissionNotStarted, Rover, RoverError, RoverUnavailable, Telemetry
@@ -88,6 +89,8 @@ class NavigatorConfig:
     recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
     localization: LocalizationConfig = field(default_factory=LocalizationConfig)
     route: RouteConfig = field(default_factory=RouteConfig)
+    #: the loop delay and turn rate, measured: heading loops add the turn still to come (Smith predictor)
+    response: ResponseConfig = field(default_factory=ResponseConfig)
     tick_s: float = 0.1  #: command streaming period (~10 Hz)
     #: telemetry and frames are polled every other tick (the SDK has new telemetry at < 10 Hz and frames
     #: at 3–5 fps; asking for them every tick only loads the rover's link). Commands go out every tick.
@@ -360,6 +363,9 @@ class Navigator:
         self.speed_t = -math.inf  #: when the rover last reported its speed (a rover that never does: no stall watch)
         self.aligning = False
         self._cycle_hook_failed = False
+        self.response = CommandResponse(self.cfg.control.nominal_yaw_rate_rps, self.cfg.response)
+        self.ctl = self.cfg.control  #: the control config with the measured turn rate
+        self.sng.cfg = self.pursuit.cfg = self.ctl
 
     async def _setup(self) -> None:
         cl = None
@@ -477,12 +483,15 @@ class Navigator:
         if tel is None:
             return
         prev = self.last_telemetry
-        if tel.timestamp is None or prev is None or tel.timestamp != prev.timestamp:
+        fresh = tel.timestamp is None or prev is None or tel.timestamp != prev.timestamp
+        if fresh:
             self.last_ok = self.clock.now()
         self.last_telemetry = tel
         if tel.timestamp is not None:
             self.rover_offset = float(tel.timestamp) - self.clock.now()
         self.loc.update(tel)
+        if fresh and self.cfg.response.enabled:
+            self._observe_response()
         if tel.speed is not None:
             self.speed = abs(float(tel.speed))
             self.speed_t = self.clock.now()
@@ -517,8 +526,32 @@ class Navigator:
         self.result.frames += 1
         return frame
 
+    def _observe_response(self) -> None:
+        self.response.observe(self.clock.now(), self.loc.w)
+        rate = self.response.yaw_rate_per_unit
+        if abs(rate - self.ctl.nominal_yaw_rate_rps) > 0.02 * rate:
+            self.ctl = replace(self.cfg.control, nominal_yaw_rate_rps=rate)
+            self.sng.cfg = self.pursuit.cfg = self.ctl
+
+    def _odom_now(self) -> np.ndarray:
+        """Dead-reckoned pose for a command sent now: heading as it will be once the commands already
+        on their way have acted (telemetry shows the heading one loop delay ago)."""
+        odom = self.loc.odom_at(self.rover_now())
+        if self.cfg.response.enabled:
+            odom[2] = self.loc.odom[2] + self.response.pending_yaw(self.clock.now())
+        return odom
+
+    def _pose_now(self) -> Pose | None:
+        """The fused pose for a command sent now (see :meth:`_odom_now`)."""
+        pose = self.loc.pose_at(self.rover_now())
+        base = self.loc.pose
+        if pose is None or base is None or not self.cfg.response.enabled:
+            return pose
+        return replace(pose, yaw_rad=float(wrap_pi(base.yaw_rad + self.response.pending_yaw(self.clock.now()))))
+
     async def _send(self, cmd: Command) -> None:
         self.cmd = cmd
+        self.response.sent(self.clock.now(), cmd.angular)
         self.loc.command_hint(cmd.linear, cmd.angular)
         await self._io(self.rover.control(cmd.linear, cmd.angular, self.cfg.lamp), proves_alive=False)
         self.result.commands_sent += 1
@@ -811,9 +844,9 @@ class Navigator:
 
     def _drive(self) -> Command:
         cfg = self.cfg
-        odom = self.loc.odom_at(self.rover_now())
+        odom = self._odom_now()
         # goal beside or behind: turn to face it first (with hysteresis), then let the planner pick the way
-        goal, pose = self._goal_world(), self.loc.pose
+        goal, pose = self._goal_world(), self._pose_now()
         if goal is not None and pose is not None:
             gx, gy = pose.to_robot(*goal)
             b = bearing_of(gx, gy)
@@ -821,7 +854,7 @@ class Navigator:
             if wants and self._direction_free(pose, pose.yaw_rad + b):
                 self.aligning = True
                 self.sng.reset()
-                return turn_command(b, cfg.control, "face the goal")
+                return turn_command(b, self.ctl, "face the goal")
             self.aligning = False
         if self.guard_active:
             return Command(0.0, 0.0, "collision guard")
@@ -851,7 +884,7 @@ class Navigator:
 
     def _start_recovery(self, behaviour: str, pose: Pose) -> None:
         now = self.clock.now()
-        odom = self.loc.odom_at(self.rover_now())
+        odom = self._odom_now()
         self.sng.reset()
         self.subgoal = None
         if behaviour == "scan":
@@ -898,12 +931,12 @@ class Navigator:
         if now > rec.get("until", math.inf):
             self._end_recovery(False)
             return STOP
-        odom = self.loc.odom_at(self.rover_now())
+        odom = self._odom_now()
         if rec["kind"] == "scan":
             err = float(wrap_pi(rec["yaw"] - odom[2]))
             if rec["wait_after"] is None:
                 if abs(err) > math.radians(8):
-                    return turn_command(err, cfg.control, "scan: turn")
+                    return turn_command(err, self.ctl, "scan: turn")
                 rec["wait_after"] = self.rover_now() + cfg.control.settle_s
                 return STOP
             plan = self.plan
@@ -925,15 +958,15 @@ class Navigator:
             if math.hypot(tx - pose.east_m, ty - pose.north_m) < 0.8:
                 self._end_recovery(True)
                 return STOP
-            gx, gy = pose.to_robot(tx, ty)
+            gx, gy = (self._pose_now() or pose).to_robot(tx, ty)
             b = bearing_of(gx, gy)
             if abs(b) > math.radians(30):
-                return turn_command(b, cfg.control, "backtrack: turn")
+                return turn_command(b, self.ctl, "backtrack: turn")
             if self.guard_active:
                 self._end_recovery(False)
                 return STOP
             v = 0.6 * cfg.control.nominal_speed_mps
-            return twist_to_command(v, cfg.control.heading_gain * b, cfg.control, "backtrack")
+            return twist_to_command(v, self.ctl.heading_gain * b, self.ctl, "backtrack")
         if rec["kind"] == "branch":
             heading = await self._choose_branch(pose)
             self._end_recovery(heading is not None)
