@@ -390,3 +390,48 @@ def test_classical_night_lamp_glint_on_wet_ground_is_unknown_not_a_wall():
     with_glint = _false_walls(ClassicalTraversability().predict(rgb), gt)
     without = _false_walls(ClassicalTraversability(ClassicalConfig(night_glint_dl=0.0)).predict(rgb), gt)
     assert with_glint < 0.3 * without, (with_glint, without)  # measured 0.007 vs 0.093 (holes only: 0.093)
+
+
+def _verge_frame(path_centre: float, rng: np.random.Generator) -> tuple[np.ndarray, np.ndarray]:
+    """A grey path on grass seen from a low camera, its centre at ``path_centre`` (share of the width) at
+    the bottom row, narrowing toward the horizon: (rgb, path mask)."""
+    h, w = 144, 256
+    rgb = np.empty((h, w, 3), np.float32)
+    rgb[:] = (150, 170, 200)  # sky
+    horizon = 50
+    rows = np.arange(h)[:, None] - horizon
+    cols = np.arange(w)[None, :]
+    depth = np.clip(rows / (h - horizon), 0.0, 1.0)
+    centre = w / 2 + (path_centre * w - w / 2) * depth
+    path = (rows > 0) & (np.abs(cols - centre) < 10 + 70 * depth)
+    ground = np.broadcast_to(rows > 0, (h, w))
+    rgb[ground] = (74, 116, 50)  # grass
+    rgb[path] = (130, 128, 124)  # paving
+    rgb += rng.normal(0.0, 4.0, rgb.shape)
+    return np.clip(rgb, 0, 255).astype(np.uint8), path
+
+
+def test_classical_off_the_walkway_prefers_the_remembered_path_over_the_grass_under_the_seed():
+    """A wheel on the verge puts the seed on grass: grass is then "the ground" and the path an obstacle,
+    and the robot drove on through the park on grass (dusk_lamp: 330 s at once). With the walkway
+    remembered, the grass stays drivable but the path is preferred, and the grass is not remembered."""
+    rng = np.random.default_rng(3)
+
+    def run(config: ClassicalConfig) -> tuple[float, float, int]:
+        model = ClassicalTraversability(config)
+        for _ in range(12):  # on the path
+            model.predict(_verge_frame(0.5, rng)[0])
+        remembered = len(model._walkways)
+        rgb, path = _verge_frame(0.08, rng)  # drifted right: the seed is on grass, the path on the left
+        pred = model.predict(rgb)
+        ground = np.zeros_like(path)
+        ground[60:] = True
+        grass = ground & ~path
+        return float(np.nanmean(pred[path & ground])), float(np.nanmean(pred[grass])), len(model._walkways) - remembered
+
+    on_path, on_grass, added = run(ClassicalConfig())
+    assert on_path > 0.8 and 0.5 <= on_grass <= 0.7 and on_path - on_grass > 0.15, (on_path, on_grass)
+    assert added == 0  # the grass seed did not join the walkway memory
+    # without the memory's verdict the grass is the ground and the path beside it is not
+    plain_path, plain_grass, _ = run(ClassicalConfig(off_walkway_d=0.0))
+    assert plain_grass > 0.8 and plain_path < 0.5, (plain_path, plain_grass)

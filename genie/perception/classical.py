@@ -71,6 +71,15 @@ class ClassicalConfig:
     zebra_seed: float = 0.3  # the robot stands on a crossing when this share of the seed is crossing
     walkway_frames: int = 40  # the walkway is the typical seed of this many recent frames off crossings
     crossing_hold: int = 10  # frames the robot still counts as on the crossing after its seed left it
+    #: off the walkway: a seed far (this many seed deviations, median) from the remembered walkway has
+    #: left the path (a wheel on the grass verge); where the walkway is in view (at least ``off_visible``
+    #: of the frame), ground like the seed but not like the walkway stays traversable but is worth at most
+    #: ``off_value``, so the planner steers back onto the path; such seeds join the memory only after
+    #: ``off_adopt`` frames in a row (the path really changed surface)
+    off_walkway_d: float = 4.0
+    off_visible: float = 0.03
+    off_value: float = 0.7
+    off_adopt: int = 40
     zebra_near: float = 0.3  # in this bottom fraction of the image the border may stand in for a stripe
     zebra_bridge: float = 0.05  # crossing pixels bridge a kerb gap this tall (fraction of the height)
 
@@ -82,11 +91,14 @@ class ClassicalTraversability:
         self.config = config or ClassicalConfig()
         self._walkways: deque[tuple[np.ndarray, np.ndarray]] = deque(maxlen=self.config.walkway_frames)
         self._crossing_frames = 0
+        self._off_frames = 0
+        self._prefer: np.ndarray | None = None  #: this frame's ground like the walkway (None: no verdict)
 
     def reset(self) -> None:
         """Forget the remembered walkway (a new stream of frames begins)."""
         self._walkways.clear()
         self._crossing_frames = 0
+        self._off_frames = 0
 
     def _walkway(self) -> tuple[np.ndarray, np.ndarray]:
         """The seed model typical of the last frames off crossings (their medoid): a kerb gap of a few
@@ -173,11 +185,13 @@ class ClassicalTraversability:
         seed = self._seed_mask(lab.shape[:2])
         model = self._seed_model(f[seed].astype(np.float64))
         d = self._distance(f, model)
+        self._prefer = None
         if on_crossing is not None and c.walkway_memory:
             # a few frames of hysteresis: the asphalt between the last stripe and the far kerb is no walkway
             self._crossing_frames = c.crossing_hold if on_crossing else max(0, self._crossing_frames - 1)
             if self._crossing_frames == 0:
-                self._walkways.append(model)
+                if not self._walkways or not self._off_walkway(f, seed, d):
+                    self._walkways.append(model)
             elif self._walkways:
                 d = np.minimum(d, self._distance(f, self._walkway()))
         sim = (1.0 / (1.0 + np.exp(np.minimum(3.0 * (d - c.threshold) / c.threshold, 50.0)))).astype(np.float32)
@@ -210,6 +224,27 @@ class ClassicalTraversability:
                 cone = cv2.erode(cone, cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k)))
             sim[(cone == 0) & ~seed] = np.nan
         return sim, seed
+
+    def _off_walkway(self, f: np.ndarray, seed: np.ndarray, d: np.ndarray) -> bool:
+        """Whether the seed has left the remembered walkway while the walkway is still in view; if so,
+        ``d`` takes the walkway's distance too (both count as ground) and ``_prefer`` marks what is more
+        like the walkway than like the seed. True holds this seed out of the memory."""
+        c = self.config
+        if c.off_walkway_d <= 0:
+            return False
+        dw = self._distance(f, self._walkway())
+        if float(np.median(dw[seed])) <= c.off_walkway_d:
+            self._off_frames = 0
+            return False
+        walk = dw < c.threshold
+        if float(walk.mean()) < c.off_visible:
+            return False  # a new surface and no old one in sight: the path changed, remember it
+        self._off_frames += 1
+        if self._off_frames > c.off_adopt:
+            return False
+        self._prefer = walk | (dw <= d)
+        np.minimum(d, dw, out=d)
+        return True
 
     def _is_night(self, lab: np.ndarray) -> bool:
         return self.config.night_l > 0 and float(np.median(lab[..., 0])) < self.config.night_l
@@ -348,6 +383,9 @@ class ClassicalTraversability:
         if self.config.glare_l > 0:
             region = self._join_clipped(region, light >= self.config.glare_l)
         out = np.where(region > 0, 0.5 + 0.5 * np.nan_to_num(sim, nan=0.0), 0.45 * sim).astype(np.float32)
+        if self._prefer is not None:  # off the walkway: ground only like the seed is worth less than the path
+            less = (region > 0) & ~self._prefer
+            out[less] = np.minimum(out[less], self.config.off_value)
         if zebra is not None:
             on = zebra & (region > 0)
             out[on] = np.maximum(out[on], self.config.zebra_value)
