@@ -18,9 +18,11 @@ dropped and the model refitted) so a seed that clips a kerb or grass edge still 
 The grown region is closed and its small holes are filled; the output is soft: ``>= 0.5`` inside the
 region (rising with similarity), ``< 0.5`` outside. Pixels too dark to judge (at night, beyond the lamp's
 cone and in its fall-off at the image's lower corners; in a night frame everything outside the lit
-ground's convex hull) are NaN, "unknown", not "obstacle": the BEV
-leaves them unobserved and the planner treats them as unseen ground instead of a wall at the robot's
-feet. It needs no weights, runs in a few ms at working
+ground's convex hull) are NaN, "unknown", not "obstacle": the BEV leaves them unobserved and the
+planner treats them as unseen ground instead of a wall at the robot's feet. The model remembers the
+walkway (the typical seed of recent frames): on a zebra crossing ground like it counts too (the far
+kerb leads to it), and when the seed has left it for the verge while it is still in view, the path is
+preferred over what is only like the seed. It needs no weights, runs in a few ms at working
 resolution, and is the default model when no SAM-TP checkpoint is configured (and a baseline in
 evaluation).
 """
