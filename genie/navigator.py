@@ -108,7 +108,7 @@ class NavigatorConfig:
     guard_blocked_fraction: float = 0.3
     # checkpoints
     checkpoint_radius_m: float = 15.0  #: assumed until the mission or the SDK's 400 says otherwise
-    checkpoint_margin_m: float = 4.0  #: report the final checkpoint when the fused pose is this far inside
+    checkpoint_margin_m: float = 4.0  #: report when the fused pose is this far inside the radius
     checkpoint_retry_s: float = 2.0
     final_stop_wait_s: float = 1.5
     # exits
@@ -732,12 +732,9 @@ class Navigator:
         if d is None:
             return False
         radius = self._radius()
+        attempt_at = max(radius - self.cfg.checkpoint_margin_m, min(2.0, radius * 0.5))
         now = self.clock.now()
         final = self.index == len(self.targets) - 1
-        # the final report needs a stop first, so it waits until the pose is well inside; any other is
-        # tried from the radius on (a refusal costs one request, the SDK's own fix decides, and a robot
-        # stuck at the circle's edge still gets its checkpoint)
-        attempt_at = max(radius - self.cfg.checkpoint_margin_m, min(2.0, radius * 0.5)) if final else radius
         if d > attempt_at:
             self.final_stopping_since = None
             return False

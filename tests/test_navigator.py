@@ -201,40 +201,6 @@ def test_too_far_keeps_approaching_and_learns_the_radius():
     assert_ends_stopped(rover)
 
 
-class WideRadiusRover(FakeRover):
-    """An SDK whose checkpoints count from 15 m away."""
-
-    async def checkpoint_reached(self) -> CheckpointResult:
-        lat, lon = self.cps[self.scanned]
-        e, n = ORIGIN.to_enu(lat, lon)
-        if math.hypot(e - self.x, n - self.y) <= 15.0:
-            self.too_far_first = 0
-            self.x, self.y, saved = e, n, (self.x, self.y)  # the base class's 6 m test passes here
-            try:
-                return await super().checkpoint_reached()
-            finally:
-                self.x, self.y = saved
-        return await super().checkpoint_reached()
-
-
-def test_an_intermediate_checkpoint_is_tried_from_the_radius_the_final_one_from_inside():
-    clock = FakeClock()
-    rover = WideRadiusRover(clock, checkpoints_enu=((0.0, 14.0), (0.0, 30.0)))
-    nav = Navigator(
-        rover, OpenGround(), PROFILE, NavigatorConfig(time_limit_s=120.0, checkpoint_radius_m=15.0), clock=clock
-    )
-    r = run(nav)
-    assert r.status == "completed" and r.checkpoints_reached == 2
-    # the first one 14 m away at the start, inside its 15 m radius: reported at once (not 4 m further on)
-    y_first = next(y for t, _x, y, _ in r.trajectory if t >= r.reached_times_s[0])
-    assert y_first < 2.0, (r.reached_times_s, y_first)
-    # the final one needs the stop first: reported from well inside the radius
-    t_final = r.reached_times_s[1]
-    y_final = next(y for t, _x, y, _ in r.trajectory if t >= t_final)
-    assert 30.0 - y_final <= 11.5
-    assert_ends_stopped(rover)
-
-
 def test_local_mission_when_sdk_has_none():
     target = Target(1, *ORIGIN.to_latlon(0.0, 8.0), radius_m=3.0)
     clock = FakeClock()
