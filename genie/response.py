@@ -84,14 +84,10 @@ class CommandResponse:
                     self._delays.append(0.5 * (max(self._last_seen, t0) + t) - t0)
                     self._probe = None
         self._last_seen = t
-        # the command acting at the robot when this was measured, and whether it had been held a while
+        # the command acting at the robot when this was measured, held a while (every entry is a change)
         at = t - self.delay_s
         a = self.angular_at(at)
-        if (
-            abs(a) < c.min_angular
-            or self.angular_at(at - c.steady_s) != a
-            or any(at - c.steady_s < ts <= at for ts, _ in self._commands)
-        ):
+        if abs(a) < c.min_angular or any(at - c.steady_s < ts <= at for ts, _ in self._commands):
             return
         ratio = yaw_rate / a
         lo, hi = c.rate_bounds
