@@ -109,6 +109,9 @@ class NavigatorConfig:
     # checkpoints
     checkpoint_radius_m: float = 15.0  #: assumed until the mission or the SDK's 400 says otherwise
     checkpoint_margin_m: float = 4.0  #: report when the fused pose is this far inside the radius
+    #: ... or this far inside while recovering: stuck within the circle, the checkpoint is already there
+    #: to take (reporting early in general makes the robot turn for the next one and cut corners)
+    checkpoint_stuck_margin_m: float = 1.0
     checkpoint_retry_s: float = 2.0
     final_stop_wait_s: float = 1.5
     # exits
@@ -732,7 +735,8 @@ class Navigator:
         if d is None:
             return False
         radius = self._radius()
-        attempt_at = max(radius - self.cfg.checkpoint_margin_m, min(2.0, radius * 0.5))
+        margin = self.cfg.checkpoint_stuck_margin_m if self.rec is not None else self.cfg.checkpoint_margin_m
+        attempt_at = max(radius - margin, min(2.0, radius * 0.5))
         now = self.clock.now()
         final = self.index == len(self.targets) - 1
         if d > attempt_at:

@@ -74,6 +74,7 @@ class FakeRover:
         self.control_attempts: list[tuple[float, float, float]] = []
         self.reports: list[float] = []
         self.too_far_first = 0
+        self.accept_m = 6.0  # the SDK's checkpoint radius
         self.fail_after: float | None = None  # link goes down (RoverUnavailable) from this time
         self.freeze_frames_after: float | None = None
         self.flipped = False
@@ -139,9 +140,10 @@ class FakeRover:
         lat, lon = self.cps[self.scanned]
         e, n = ORIGIN.to_enu(lat, lon)
         d = math.hypot(e - self.x, n - self.y)
-        if self.too_far_first > 0 or d > 6.0:
+        if self.too_far_first > 0 or d > self.accept_m:
             self.too_far_first -= 1
-            return CheckpointResult(False, "Bot is not within 6 meters from the checkpoint", distance_m=d)
+            msg = f"Bot is not within {self.accept_m:g} meters from the checkpoint"
+            return CheckpointResult(False, msg, distance_m=d)
         self.scanned += 1
         done = self.scanned == len(self.cps)
         if done:
@@ -292,6 +294,23 @@ def test_collision_guard_and_stuck_without_operator_ends_stopped():
     assert all(lin <= 0.0 for _, lin, _ in rover.controls)  # never drove into the wall
     kinds = [e.get("behaviour") for e in r.events if e["event"] == "stuck"]
     assert kinds[0] == "scan" and "backtrack" in kinds and "branch" in kinds
+    assert_ends_stopped(rover)
+
+
+@pytest.mark.parametrize("stuck_margin", [1.0, 4.0])
+def test_stuck_inside_the_radius_reports_the_checkpoint_there(stuck_margin):
+    # 12 m from a 15 m checkpoint and nowhere to go: inside the circle, so take it (not only 4 m inside)
+    nav, rover, _ = make(
+        model=Wall(), time_limit_s=200.0, rover_kw={"checkpoints_enu": ((0.0, 12.0),)},
+        checkpoint_radius_m=15.0, checkpoint_stuck_margin_m=stuck_margin,
+    )  # fmt: skip
+    rover.accept_m = 15.0
+    r = run(nav)
+    if stuck_margin == 1.0:
+        assert r.status == "completed" and r.recoveries >= 1 and len(rover.reports) == 1
+    else:  # reporting 4 m inside only: never reported, stuck
+        assert r.status == "stuck" and rover.reports == []
+    assert all(lin <= 0.0 for _, lin, _ in rover.controls)
     assert_ends_stopped(rover)
 
 
