@@ -211,6 +211,10 @@ class StopAndGoController:
             return twist_to_command(v, cfg.heading_gain * b, cfg, "advance")
         return Command(0.0, 0.0, "wait for plan")
 
+    def halt(self, now_t: float) -> None:
+        """Stopped from outside (the collision guard): wait for a plan from a frame after this."""
+        self._stop(now_t, "halted")
+
     def _stop(self, now_t: float, reason: str) -> Command:
         self.state, self.path_odom = "wait_plan", None
         self.stopped_at_t = now_t

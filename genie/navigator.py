@@ -37,6 +37,7 @@ from genie.control import (
     ControlConfig,
     StopAndGoController,
     bearing_of,
+    lookahead_point,
     odom_to_robot,
     robot_to_odom,
     turn_command,
@@ -861,8 +862,26 @@ class Navigator:
                 return turn_command(b, self.ctl, "face the goal")
             self.aligning = False
         if self.guard_active:
-            return Command(0.0, 0.0, "collision guard")
-        if cfg.control.mode == "stop-and-go":
+            return self._guarded(odom)
+        return self._follow(odom)
+
+    def _guarded(self, odom: np.ndarray) -> Command:
+        """The near front is blocked: nothing drives, but the robot may turn in place toward the start of
+        the planned path, which leads round what blocks it (held still at an angle to the edge of a
+        crossing, the guard never clears). Stop-and-go starts over: align to a plan from after the stop."""
+        if self.cfg.control.mode == "stop-and-go" and self.sng.state != "wait_plan":
+            self.sng.halt(self.rover_now())
+        if self.path_odom is not None:
+            target = lookahead_point(odom_to_robot(self.path_odom, odom), self.cfg.control.step_m)
+            if target is not None:
+                b = bearing_of(float(target[0]), float(target[1]))
+                if abs(b) > self.cfg.control.align_tolerance_rad:
+                    return turn_command(b, self.ctl, "collision guard: turn to the path")
+        return Command(0.0, 0.0, "collision guard")
+
+    def _follow(self, odom: np.ndarray) -> Command:
+        """The controller's command along the current path (stop-and-go or pursuit)."""
+        if self.cfg.control.mode == "stop-and-go":
             return self.sng.command(odom, self.rover_now(), self.speed)
         if self.path_odom is None:
             return Command(0.0, 0.0, "no path")

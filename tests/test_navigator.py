@@ -492,3 +492,38 @@ def test_a_stall_against_what_the_camera_missed_is_a_collision_and_recovery_goes
     assert stalls[0]["north_m"] > 3.5  # the obstacle is remembered just ahead of the wall contact
     assert res.status == "completed", (res.status, res.message, [e["event"] for e in res.events][-12:])
     assert_ends_stopped(rover)
+
+
+class EdgeAhead:
+    """Standing at an angle to the edge of a crossing: facing north, the right half of the view is road
+    (blocked, and the near front with it); turned 25 degrees left, all is drivable."""
+
+    def __init__(self, rover: FakeRover) -> None:
+        self.rover = rover
+
+    def predict(self, rgb: np.ndarray) -> np.ndarray:
+        out = np.zeros(rgb.shape[:2], np.float32)
+        out[int(rgb.shape[0] * 0.45) :] = 1.0
+        if self.rover.yaw < math.pi / 2 + math.radians(25):
+            out[:, rgb.shape[1] // 2 - 10 :] = 0.0
+        return out
+
+
+@pytest.mark.parametrize("mode", ["stop-and-go", "continuous"])
+def test_under_the_collision_guard_the_robot_may_turn_toward_the_open_way_but_not_drive(mode):
+    from genie.control import ControlConfig
+
+    clock = FakeClock()
+    rover = FakeRover(clock, checkpoints_enu=((-6.0, 12.0),))
+    cfg = NavigatorConfig(time_limit_s=120.0, control=ControlConfig(mode=mode))
+    nav = Navigator(rover, EdgeAhead(rover), PROFILE, cfg, clock=clock)
+    r = run(nav)
+    assert r.guard_stops >= 1
+    assert r.status == "completed", (r.status, r.message)
+    # it turned out of the guard at once (held still, it waited 30 s for the no-progress detector and
+    # a scan, each time the guard came back): 13 m in well under a minute
+    first_move = next(t for t, lin, _ in rover.controls if lin > 0)
+    assert first_move < 10.0 and r.reached_times_s[0] < 45.0, r.reached_times_s
+    turns = [e for e in rover.controls if e[1] == 0.0 and e[2] != 0.0 and e[0] < first_move]
+    assert turns and turns[0][2] > 0  # toward the open side (left)
+    assert_ends_stopped(rover)

@@ -82,6 +82,13 @@ class ClassicalConfig:
     off_visible: float = 0.03
     off_value: float = 0.7
     off_adopt: int = 40
+    #: on a crossing, ground like the seed (paint and asphalt) but neither like the walkway nor part of
+    #: the crossing, and darker than ``crossing_dark`` × the walkway's lightness, is road beside it:
+    #: worth at most this (an obstacle to the planner), so a robot that
+    #: turns on the crossing does not take the road for the way on; where this frame does not see the
+    #: stripes under the robot (it looks along them) road and crossing asphalt look alike: unknown; 1 = off
+    crossing_road_value: float = 0.4
+    crossing_dark: float = 0.6
     zebra_near: float = 0.3  # in this bottom fraction of the image the border may stand in for a stripe
     zebra_bridge: float = 0.05  # crossing pixels bridge a kerb gap this tall (fraction of the height)
 
@@ -95,10 +102,13 @@ class ClassicalTraversability:
         self._crossing_frames = 0
         self._off_frames = 0
         self._prefer: np.ndarray | None = None  #: this frame's ground like the walkway (None: no verdict)
+        self._walkway_light: deque[float] = deque(maxlen=self.config.walkway_frames)  #: their seeds' lightness
+        self._crossing_road: np.ndarray | None = None  #: on a crossing: this frame's road-like ground
 
     def reset(self) -> None:
         """Forget the remembered walkway (a new stream of frames begins)."""
         self._walkways.clear()
+        self._walkway_light.clear()
         self._crossing_frames = 0
         self._off_frames = 0
 
@@ -187,15 +197,23 @@ class ClassicalTraversability:
         seed = self._seed_mask(lab.shape[:2])
         model = self._seed_model(f[seed].astype(np.float64))
         d = self._distance(f, model)
-        self._prefer = None
+        self._prefer = self._crossing_road = None
         if on_crossing is not None and c.walkway_memory:
             # a few frames of hysteresis: the asphalt between the last stripe and the far kerb is no walkway
             self._crossing_frames = c.crossing_hold if on_crossing else max(0, self._crossing_frames - 1)
             if self._crossing_frames == 0:
                 if not self._walkways or not self._off_walkway(f, seed, d):
                     self._walkways.append(model)
+                    if light is not None:
+                        self._walkway_light.append(float(np.median(light[seed])))
             elif self._walkways:
-                d = np.minimum(d, self._distance(f, self._walkway()))
+                dw = self._distance(f, self._walkway())
+                if light is not None and self._walkway_light:
+                    # road: unlike the walkway and much darker than it (asphalt; a sidewalk in another
+                    # light, like the paint under the seed, is not)
+                    dark = light < c.crossing_dark * float(np.median(self._walkway_light))
+                    self._crossing_road = (dw >= c.threshold) & dark
+                d = np.minimum(d, dw)
         sim = (1.0 / (1.0 + np.exp(np.minimum(3.0 * (d - c.threshold) / c.threshold, 50.0)))).astype(np.float32)
         if c.dark_l > 0 or c.glare_l > 0:
             assert light is not None
@@ -362,6 +380,15 @@ class ClassicalTraversability:
         sim, seed = self._similarity(lab, on_crossing, light)
         dark = np.isnan(sim)
         cand = (np.nan_to_num(sim, nan=0.0) >= 0.5).astype(np.uint8)
+        crossing_road = None
+        if self._crossing_road is not None and self.config.crossing_road_value < 1.0:
+            # asphalt beside the crossing looks like the seed; only the crossing's own (below) may join
+            crossing_road = self._crossing_road & ~seed
+            if on_crossing:
+                # at the robot's feet asphalt is the crossing's own (its outer gaps have paint on one side
+                # only, and the zebra test misses them): walling them off narrows the way across
+                crossing_road[-round(self.config.zebra_near * lab.shape[0]) :] = False
+                cand[crossing_road] = 0
         if zebra is not None:
             g = round(self.config.zebra_bridge * lab.shape[0])
             if g > 1:  # the asphalt between a kerb and the stripes: a short gap with ground on either side
@@ -388,6 +415,12 @@ class ClassicalTraversability:
         if self._prefer is not None:  # off the walkway: ground only like the seed is worth less than the path
             less = (region > 0) & ~self._prefer
             out[less] = np.minimum(out[less], self.config.off_value)
+        if crossing_road is not None:
+            road = crossing_road if zebra is None else crossing_road & ~zebra
+            if on_crossing:
+                out[road] = np.minimum(out[road], self.config.crossing_road_value)
+            else:  # stripes not seen under the robot (looking along them): road and crossing look alike
+                out[road] = np.nan
         if zebra is not None:
             on = zebra & (region > 0)
             out[on] = np.maximum(out[on], self.config.zebra_value)
