@@ -298,14 +298,14 @@ def test_classical_remembers_the_walkway_to_leave_a_crossing():
     assert (model.predict(far.rgb) > 0.5)[sidewalk].mean() < 0.3
 
 
-@pytest.mark.parametrize("yaw_deg", [0.0, 30.0, 60.0, 90.0, -60.0])
+@pytest.mark.parametrize("yaw_deg", [0.0, 30.0, -60.0])
 def test_classical_on_a_crossing_does_not_take_the_road_beside_it_for_the_way_on(yaw_deg):
     """On a crossing the seed is paint and asphalt, so the road beside the crossing looks like the seed:
     a robot that turned there saw the road as open and its route went along it (city_junctions, stuck
-    on the road). Ground like the seed but neither like the remembered walkway nor crossing is road:
-    blocked while the stripes are under the robot, unknown when it looks along them (the asphalt of
-    road and crossing then look alike). Before: 0.88 / 0.83 / 0.91 / 1.0 of the road drivable at
-    30 / 60 / 90 / -60 degrees; now 0.01 / 0.17 / 0.28 / 0.0."""
+    on the road). While the stripes are under the robot, ground like the seed but neither like the
+    remembered walkway nor crossing, and much darker than the walkway, is road: blocked. Before: 0.88
+    and 1.0 of the road drivable at 30 and -60 degrees; now 0.07 and 0.08. (Looking along the stripes,
+    at 60-90 degrees, they are not seen under the robot and the rule does not apply.)"""
     import math
 
     from genie.sim import materials as M
@@ -314,19 +314,21 @@ def test_classical_on_a_crossing_does_not_take_the_road_beside_it_for_the_way_on
 
     sim = Simulator(load_scenario(bundled()["03_city_junctions"]))
     r = sim.renderer("front")
-    model = ClassicalTraversability()
+    model = ClassicalTraversability(ClassicalConfig(crossing_road_value=0.4))  # the rule is off by default
     for x in np.arange(-62.0, -55.4, 0.5):  # up the sidewalk and onto the crossing (it runs east)
         model.predict(r.render(float(x), -102.3, 0.0, 10.0, lamp=False).rgb)
     frame = r.render(-55.0, -102.3, math.radians(yaw_deg), 10.0, lamp=False)
     mat = pixel_materials(sim.world, frame)
     road, crossing = mat == M.ROAD, np.isin(mat, (M.CROSSWALK, M.PAINT))
     assert road.sum() > 20_000 and crossing.sum() > 100_000
-    pred = model.predict(frame.rgb)
-    drivable = np.nan_to_num(pred, nan=0.0) > 0.5
-    assert drivable[road].mean() < 0.3
-    assert (pred[crossing] < 0.5).mean() < 0.3  # the crossing itself is not made a wall
-    if abs(yaw_deg) <= 30.0:  # walking across: the crossing under and ahead of the robot stays open
-        assert drivable[crossing].mean() > 0.9
+    drivable = model.predict(frame.rgb) > 0.5
+    assert drivable[road].mean() < 0.15
+    assert drivable[crossing].mean() > (0.9 if abs(yaw_deg) <= 30.0 else 0.8)  # the crossing stays open
+    off = ClassicalTraversability()  # the default, the rule off: the road is open
+    for x in np.arange(-62.0, -55.4, 0.5):
+        off.predict(r.render(float(x), -102.3, 0.0, 10.0, lamp=False).rgb)
+    if yaw_deg != 0.0:
+        assert (off.predict(frame.rgb) > 0.5)[road].mean() > 0.5
 
 
 def test_classical_night_beam_rim_is_unknown_so_the_path_ahead_stays_open():

@@ -84,10 +84,11 @@ class ClassicalConfig:
     off_adopt: int = 40
     #: on a crossing, ground like the seed (paint and asphalt) but neither like the walkway nor part of
     #: the crossing, and darker than ``crossing_dark`` × the walkway's lightness, is road beside it:
-    #: worth at most this (an obstacle to the planner), so a robot that
-    #: turns on the crossing does not take the road for the way on; where this frame does not see the
-    #: stripes under the robot (it looks along them) road and crossing asphalt look alike: unknown; 1 = off
-    crossing_road_value: float = 0.4
+    #: worth at most this (an obstacle to the planner; 0.4 is the measured setting) while the stripes are
+    #: seen under the robot, so a robot that turns on the crossing does not take the road for the way on;
+    #: 1 = off, the default: on the suite it won city_junctions and lost more on mini_city (eighth
+    #: session, docs/mission_suite.md)
+    crossing_road_value: float = 1.0
     crossing_dark: float = 0.6
     zebra_near: float = 0.3  # in this bottom fraction of the image the border may stand in for a stripe
     zebra_bridge: float = 0.05  # crossing pixels bridge a kerb gap this tall (fraction of the height)
@@ -384,7 +385,8 @@ class ClassicalTraversability:
         if self._crossing_road is not None and self.config.crossing_road_value < 1.0:
             # asphalt beside the crossing looks like the seed; only the crossing's own (below) may join
             crossing_road = self._crossing_road & ~seed
-            if on_crossing:
+            if on_crossing:  # (not seen under the robot, looking along the stripes or standing on a wide
+                # one, the stripes cannot tell road from crossing asphalt: the old rule holds)
                 # at the robot's feet asphalt is the crossing's own (its outer gaps have paint on one side
                 # only, and the zebra test misses them): walling them off narrows the way across
                 crossing_road[-round(self.config.zebra_near * lab.shape[0]) :] = False
@@ -415,12 +417,9 @@ class ClassicalTraversability:
         if self._prefer is not None:  # off the walkway: ground only like the seed is worth less than the path
             less = (region > 0) & ~self._prefer
             out[less] = np.minimum(out[less], self.config.off_value)
-        if crossing_road is not None:
+        if crossing_road is not None and on_crossing:
             road = crossing_road if zebra is None else crossing_road & ~zebra
-            if on_crossing:
-                out[road] = np.minimum(out[road], self.config.crossing_road_value)
-            else:  # stripes not seen under the robot (looking along them): road and crossing look alike
-                out[road] = np.nan
+            out[road] = np.minimum(out[road], self.config.crossing_road_value)
         if zebra is not None:
             on = zebra & (region > 0)
             out[on] = np.maximum(out[on], self.config.zebra_value)
