@@ -314,9 +314,11 @@ def test_classical_on_a_crossing_does_not_take_the_road_beside_it_for_the_way_on
 
     sim = Simulator(load_scenario(bundled()["03_city_junctions"]))
     r = sim.renderer("front")
+    # up the sidewalk and onto the crossing (it runs east)
+    approach = [r.render(float(x), -102.3, 0.0, 10.0, lamp=False).rgb for x in np.arange(-62.0, -55.4, 0.5)]
     model = ClassicalTraversability(ClassicalConfig(crossing_road_value=0.4))  # the rule is off by default
-    for x in np.arange(-62.0, -55.4, 0.5):  # up the sidewalk and onto the crossing (it runs east)
-        model.predict(r.render(float(x), -102.3, 0.0, 10.0, lamp=False).rgb)
+    for rgb in approach:
+        model.predict(rgb)
     frame = r.render(-55.0, -102.3, math.radians(yaw_deg), 10.0, lamp=False)
     mat = pixel_materials(sim.world, frame)
     road, crossing = mat == M.ROAD, np.isin(mat, (M.CROSSWALK, M.PAINT))
@@ -325,8 +327,8 @@ def test_classical_on_a_crossing_does_not_take_the_road_beside_it_for_the_way_on
     assert drivable[road].mean() < 0.15
     assert drivable[crossing].mean() > (0.9 if abs(yaw_deg) <= 30.0 else 0.8)  # the crossing stays open
     off = ClassicalTraversability()  # the default, the rule off: the road is open
-    for x in np.arange(-62.0, -55.4, 0.5):
-        off.predict(r.render(float(x), -102.3, 0.0, 10.0, lamp=False).rgb)
+    for rgb in approach:
+        off.predict(rgb)
     if yaw_deg != 0.0:
         assert (off.predict(frame.rgb) > 0.5)[road].mean() > 0.5
 

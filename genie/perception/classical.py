@@ -209,9 +209,11 @@ class ClassicalTraversability:
                         self._walkway_light.append(float(np.median(light[seed])))
             elif self._walkways:
                 dw = self._distance(f, self._walkway())
-                if light is not None and self._walkway_light:
+                if on_crossing and c.crossing_road_value < 1.0 and light is not None and self._walkway_light:
                     # road: unlike the walkway and much darker than it (asphalt; a sidewalk in another
-                    # light, like the paint under the seed, is not)
+                    # light, like the paint under the seed, is not); only while the stripes are under the
+                    # robot: looking along them, or standing on a wide one, they cannot tell road from
+                    # crossing asphalt
                     dark = light < c.crossing_dark * float(np.median(self._walkway_light))
                     self._crossing_road = (dw >= c.threshold) & dark
                 d = np.minimum(d, dw)
@@ -382,15 +384,13 @@ class ClassicalTraversability:
         dark = np.isnan(sim)
         cand = (np.nan_to_num(sim, nan=0.0) >= 0.5).astype(np.uint8)
         crossing_road = None
-        if self._crossing_road is not None and self.config.crossing_road_value < 1.0:
-            # asphalt beside the crossing looks like the seed; only the crossing's own (below) may join
+        if self._crossing_road is not None:
+            # asphalt beside the crossing looks like the seed; only the crossing's own (below) may join.
+            # At the robot's feet asphalt is the crossing's own (its outer gaps have paint on one side
+            # only, and the zebra test misses them): walling them off narrows the way across
             crossing_road = self._crossing_road & ~seed
-            if on_crossing:  # (not seen under the robot, looking along the stripes or standing on a wide
-                # one, the stripes cannot tell road from crossing asphalt: the old rule holds)
-                # at the robot's feet asphalt is the crossing's own (its outer gaps have paint on one side
-                # only, and the zebra test misses them): walling them off narrows the way across
-                crossing_road[-round(self.config.zebra_near * lab.shape[0]) :] = False
-                cand[crossing_road] = 0
+            crossing_road[-round(self.config.zebra_near * lab.shape[0]) :] = False
+            cand[crossing_road] = 0
         if zebra is not None:
             g = round(self.config.zebra_bridge * lab.shape[0])
             if g > 1:  # the asphalt between a kerb and the stripes: a short gap with ground on either side
@@ -417,7 +417,7 @@ class ClassicalTraversability:
         if self._prefer is not None:  # off the walkway: ground only like the seed is worth less than the path
             less = (region > 0) & ~self._prefer
             out[less] = np.minimum(out[less], self.config.off_value)
-        if crossing_road is not None and on_crossing:
+        if crossing_road is not None:
             road = crossing_road if zebra is None else crossing_road & ~zebra
             out[road] = np.minimum(out[road], self.config.crossing_road_value)
         if zebra is not None:
