@@ -470,3 +470,45 @@ def test_classical_off_the_walkway_prefers_the_remembered_path_over_the_grass_un
     # without the memory's verdict the grass is the ground and the path beside it is not
     plain_path, plain_grass, _ = run(ClassicalConfig(off_walkway_d=0.0))
     assert plain_grass > 0.8 and plain_path < 0.5, (plain_path, plain_grass)
+
+
+def _plain_ground(colour: tuple[int, int, int], rng: np.random.Generator) -> np.ndarray:
+    """Sky over one surface that fills the ground: what a low camera sees once the path is out of view."""
+    rgb, _path = _verge_frame(0.5, rng)
+    ground = np.zeros(rgb.shape[:2], bool)
+    ground[51:] = True
+    noisy = np.asarray(colour, np.float32) + rng.normal(0.0, 4.0, (int(ground.sum()), 3))
+    rgb[ground] = np.clip(noisy, 0, 255).astype(np.uint8)
+    return rgb
+
+
+@pytest.mark.parametrize(
+    ("path", "surface", "adopted_after"),
+    [
+        ((130, 128, 124), (124, 98, 72), 40),  # paving → dirt: a real change of surface, taken after 40 frames
+        ((130, 128, 124), (74, 116, 50), None),  # paving → grass: vegetation is never the walkway
+        ((168, 163, 152), (62, 62, 66), None),  # sidewalk → road asphalt: far darker, never the walkway
+    ],
+)
+def test_classical_walkway_memory_adopts_a_new_surface_only_after_a_while_and_never_grass_or_road(
+    path, surface, adopted_after
+):
+    """glare_park and mini_city (second world): the robot left the path with the path out of view (sun
+    ahead; turned south off a crossing), the seed's grass or road was remembered as the walkway at
+    once, and the robot drove on over grass or along the road for 20 minutes. Now a new surface joins
+    the memory only after ``off_adopt`` frames on it, and grass and far darker ground never do."""
+    rng = np.random.default_rng(5)
+    model = ClassicalTraversability()
+    for _ in range(12):
+        rgb, mask = _verge_frame(0.5, rng)
+        rgb[mask] = np.clip(np.asarray(path, np.float32) + rng.normal(0, 4.0, (int(mask.sum()), 3)), 0, 255)
+        model.predict(rgb)
+    remembered = len(model._walkways)
+    added = []
+    for _ in range(60):
+        model.predict(_plain_ground(surface, rng))
+        added.append(len(model._walkways) - remembered)
+    if adopted_after is None:
+        assert added[-1] == 0, added
+    else:
+        assert added[adopted_after - 1] == 0 and added[-1] > 0, added

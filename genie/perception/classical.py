@@ -77,11 +77,17 @@ class ClassicalConfig:
     #: left the path (a wheel on the grass verge); where the walkway is in view (at least ``off_visible``
     #: of the frame), ground like the seed but not like the walkway stays traversable but is worth at most
     #: ``off_value``, so the planner steers back onto the path; such seeds join the memory only after
-    #: ``off_adopt`` frames in a row (the path really changed surface)
+    #: ``off_adopt`` frames in a row (the path really changed surface), in view of the old one or not
     off_walkway_d: float = 4.0
     off_visible: float = 0.03
     off_value: float = 0.7
     off_adopt: int = 40
+    #: ... and never when they are vegetation (Lab a* below this, 8-bit scale minus 128: grass is about
+    #: -30, paving, dirt and gravel 0 to +8) or far darker than the walkway (below ``adopt_dark`` × its
+    #: lightness: asphalt beside a pale sidewalk): a robot that drove off onto the grass or the road
+    #: keeps looking for the path instead of taking what it stands on for it (0 = off)
+    adopt_green_a: float = -12.0
+    adopt_dark: float = 0.6
     #: on a crossing, ground like the seed (paint and asphalt) but neither like the walkway nor part of
     #: the crossing, and darker than ``crossing_dark`` × the walkway's lightness, is road beside it:
     #: worth at most this (an obstacle to the planner; 0.4 is the measured setting) while the stripes are
@@ -203,7 +209,7 @@ class ClassicalTraversability:
             # a few frames of hysteresis: the asphalt between the last stripe and the far kerb is no walkway
             self._crossing_frames = c.crossing_hold if on_crossing else max(0, self._crossing_frames - 1)
             if self._crossing_frames == 0:
-                if not self._walkways or not self._off_walkway(f, seed, d):
+                if not self._walkways or not self._off_walkway(f, seed, d, lab, light):
                     self._walkways.append(model)
                     if light is not None:
                         self._walkway_light.append(float(np.median(light[seed])))
@@ -248,10 +254,12 @@ class ClassicalTraversability:
             sim[(cone == 0) & ~seed] = np.nan
         return sim, seed
 
-    def _off_walkway(self, f: np.ndarray, seed: np.ndarray, d: np.ndarray) -> bool:
-        """Whether the seed has left the remembered walkway while the walkway is still in view; if so,
-        ``d`` takes the walkway's distance too (both count as ground) and ``_prefer`` marks what is more
-        like the walkway than like the seed. True holds this seed out of the memory."""
+    def _off_walkway(
+        self, f: np.ndarray, seed: np.ndarray, d: np.ndarray, lab: np.ndarray, light: np.ndarray | None
+    ) -> bool:
+        """Whether the seed has left the remembered walkway; if so and the walkway is in view, ``d`` takes
+        the walkway's distance too (both count as ground) and ``_prefer`` marks what is more like the
+        walkway than like the seed. True holds this seed out of the memory."""
         c = self.config
         if c.off_walkway_d <= 0:
             return False
@@ -259,15 +267,23 @@ class ClassicalTraversability:
         if float(np.median(dw[seed])) <= c.off_walkway_d:
             self._off_frames = 0
             return False
-        walk = dw < c.threshold
-        if float(walk.mean()) < c.off_visible:
-            return False  # a new surface and no old one in sight: the path changed, remember it
         self._off_frames += 1
-        if self._off_frames > c.off_adopt:
-            return False
-        self._prefer = walk | (dw <= d)
-        np.minimum(d, dw, out=d)
-        return True
+        hold = self._off_frames <= c.off_adopt or self._never_walkway(lab, light, seed)
+        walk = dw < c.threshold
+        if float(walk.mean()) >= c.off_visible:
+            self._prefer = walk | (dw <= d)
+            np.minimum(d, dw, out=d)
+        return hold
+
+    def _never_walkway(self, lab: np.ndarray, light: np.ndarray | None, seed: np.ndarray) -> bool:
+        """A seed that does not become the walkway however long the robot stands on it: vegetation, or
+        ground far darker than the remembered walkway (the road beside a sidewalk)."""
+        c = self.config
+        if c.adopt_green_a < 0 and float(np.median(lab[..., 1][seed])) - 128.0 < c.adopt_green_a:
+            return True
+        if c.adopt_dark > 0 and light is not None and self._walkway_light:
+            return float(np.median(light[seed])) < c.adopt_dark * float(np.median(self._walkway_light))
+        return False
 
     def _is_night(self, lab: np.ndarray) -> bool:
         return self.config.night_l > 0 and float(np.median(lab[..., 0])) < self.config.night_l
