@@ -100,6 +100,12 @@ class NavigatorConfig:
     bev_grid: GridSpec = field(default_factory=lambda: GridSpec(120, 120, 8.0 / 120))
     #: traversability is resized to this (w, h) before the BEV projection (the projector is built for it)
     bev_image_size: tuple[int, int] = (256, 144)
+    #: BEV cells farther ahead of the camera than this many camera heights are left unobserved: that
+    #: ground lies within about four image rows of the horizon (at 256 x 144), where features blur into
+    #: the sky and whatever stands on the horizon. The ERZ's 0.25 m camera keeps its whole 8 m BEV; the
+    #: Mini's 0.15 m one keeps 4.8 m (it read the far road ahead, and the sidewalk past a crossing, as
+    #: walls, and its routes went round them onto the road: mini_city). None = off
+    far_view_heights: float | None = 32.0
     #: ground cannot rise above the horizon: traversable surfaces that do are walls (None = off)
     wall_cue: WallCueConfig | None = field(default_factory=WallCueConfig)
     # collision guard: the near-front box, and how much of it may read low traversability
@@ -277,6 +283,7 @@ class Navigator:
         self.result = RunResult()
         self._cancel = asyncio.Event()
         self._guard_box = self._guard_cells()
+        self._far_cells = self._beyond_view_cells()
         self.targets: list[Target] = []
         self.index = 0
         self.radius_known: float | None = None
@@ -590,6 +597,15 @@ class Navigator:
         front = self.profile.footprint_length_m / 2
         return (np.abs(xr) <= half) & (yf >= 0.0) & (yf <= front + self.cfg.guard_distance_m - 0.25)
 
+    def _beyond_view_cells(self) -> np.ndarray | None:
+        """BEV cells too far ahead for this camera's height to judge (see ``far_view_heights``)."""
+        if self.cfg.far_view_heights is None:
+            return None
+        g = self.cfg.bev_grid
+        _xr, yf = g.cell_to_xy(*np.mgrid[0 : g.rows, 0 : g.cols])
+        far = yf - self.profile.mount.x_m > self.cfg.far_view_heights * self.profile.mount.height_m
+        return far if far.any() else None
+
     def _pose_at(self, rover_t: float) -> tuple[np.ndarray, Pose] | None:
         if not self.history:
             return None
@@ -614,6 +630,8 @@ class Navigator:
                 full = cv2.resize(wall.astype(np.uint8), trav.shape[::-1], interpolation=cv2.INTER_NEAREST) > 0
                 trav = np.where(full, 0.0, trav).astype(np.float32)  # the overlay shows what the planner saw
         bev = np.clip(self.projector.project(small).values, 0.0, 1.0)
+        if self._far_cells is not None:
+            bev[self._far_cells] = np.nan
         guard = self._guard(bev)
         if guard and not self.guard_active:
             self.result.guard_stops += 1

@@ -527,3 +527,35 @@ def test_under_the_collision_guard_the_robot_may_turn_toward_the_open_way_but_no
     turns = [e for e in rover.controls if e[1] == 0.0 and e[2] != 0.0 and e[0] < first_move]
     assert turns and turns[0][2] > 0  # toward the open side (left)
     assert_ends_stopped(rover)
+
+
+@pytest.mark.parametrize(
+    ("profile", "heights", "cut_m"),
+    [("earth_rover_mini", 32.0, 4.8), ("earth_rover_zero", 32.0, None), ("earth_rover_mini", None, None)],
+)
+def test_ground_too_far_ahead_for_a_low_camera_is_left_unobserved(profile, heights, cut_m):
+    """The Mini's camera sits 0.15 m up: ground 5–8 m ahead lies within a few image rows of the horizon,
+    and the classical model read the far road and the sidewalk past a crossing there as walls, which the
+    map remembered and the route went round (onto the road). Beyond 32 camera heights the BEV is
+    unobserved now: 4.8 m for the Mini, the whole 8 m BEV for the ERZ's 0.25 m camera."""
+    clock = FakeClock()
+    rover = FakeRover(clock, checkpoints_enu=((0.0, 8.0),))
+    prof = get_profile(profile)
+    nav = Navigator(
+        rover, OpenGround(), prof, NavigatorConfig(time_limit_s=60.0, far_view_heights=heights), clock=clock
+    )
+    bevs = []
+    nav.on_cycle = lambda info: bevs.append(info.bev)
+    run(nav)
+    g = nav.cfg.bev_grid
+    xr, yf = g.cell_to_xy(*np.mgrid[0 : g.rows, 0 : g.cols])
+    ahead = yf - prof.mount.x_m
+    centre = np.abs(xr) < 0.5
+    bev = bevs[0]
+    assert np.isfinite(bev[centre & (ahead > 1.0) & (ahead < 4.5)]).mean() > 0.95
+    far = np.isfinite(bev[centre & (ahead > 5.0) & (ahead < 7.5)]).mean()
+    if cut_m is None:
+        assert far > 0.95
+    else:
+        assert far == 0.0
+        assert np.isnan(bev[ahead > cut_m + 0.01]).all()
