@@ -136,6 +136,15 @@ class NavigatorConfig:
     stall_s: float = 2.5
     stall_cmd_mps: float = 0.15
     stall_speed_mps: float = 0.03
+    #: pinned: a turn in place (|angular| >= pinned_angular) or a drive that moves nothing — no speed and
+    #: a gyro below pinned_yaw_rps — for stall_s. The nose or a corner is against something the camera
+    #: missed, and turning in place swings that corner into it (dusk_lamp: 230 s against a lamp post, every
+    #: scan turn refused). The robot backs straight off by backoff_m (at most backoff_s) and goes on.
+    pinned_angular: float = 0.2
+    pinned_yaw_rps: float = 0.05
+    backoff_m: float = 0.4
+    backoff_s: float = 4.0
+    backoff_linear: float = -0.4
     #: turn in place to face the goal when it is more than this off the heading, until within the second
     align_goal_rad: float = math.radians(70.0)
     align_goal_done_rad: float = math.radians(20.0)
@@ -371,6 +380,7 @@ class Navigator:
         self._last_xy: tuple[float, float] | None = None
         self.speed = 0.0
         self.stall_since: float | None = None
+        self.backoff: tuple[float, np.ndarray] | None = None  #: (until, odometry where it began) while backing off
         self.speed_t = -math.inf  #: when the rover last reported its speed (a rover that never does: no stall watch)
         self.aligning = False
         self._cycle_hook_failed = False
@@ -827,9 +837,13 @@ class Navigator:
             sg = self.subgoal
             if math.hypot(sg[0] - pose.east_m, sg[1] - pose.north_m) < 1.5 or now > self.subgoal_until:
                 self.subgoal = None
+        backing = self._back_off(now)
+        if backing is not None:
+            return backing
+        if self._watch_stall(now, pose):
+            return self._back_off(now)
         if self.rec is not None:
             return await self._recover(pose)
-        self._watch_stall(now, pose)
         reason = self.stuck.check(now, self.goal_distance())
         if reason is not None:
             behaviour = self.recovery.next_behaviour(pose.east_m, pose.north_m, reason)
@@ -842,28 +856,48 @@ class Navigator:
             return await self._recover(pose)
         return self._drive()
 
-    def _watch_stall(self, now: float, pose: Pose) -> None:
-        """Pushing forward without moving: something the camera did not see blocks the robot."""
+    def _watch_stall(self, now: float, pose: Pose) -> bool:
+        """Commanded to move, but neither rolling nor turning: something the camera did not see holds the
+        robot. A forward stall remembers an obstacle just ahead and counts as stuck; any stall starts a
+        back-off. True when one starts."""
         cfg = self.cfg
         fresh = now - self.speed_t < 1.0
-        if not fresh or self.cmd.linear < cfg.stall_cmd_mps or self.speed >= cfg.stall_speed_mps:
+        driving = self.cmd.linear >= cfg.stall_cmd_mps
+        turning = abs(self.cmd.angular) >= cfg.pinned_angular and self.cmd.linear >= 0.0
+        still = self.speed < cfg.stall_speed_mps and abs(self.loc.w) < cfg.pinned_yaw_rps
+        if not fresh or not (driving or turning) or not still:
             self.stall_since = None
-            return
+            return False
         if self.stall_since is None:
             self.stall_since = now
-            return
+            return False
         if now - self.stall_since < cfg.stall_s:
-            return
+            return False
         self.stall_since = None
         self.result.stalls += 1
         ahead = self.profile.footprint_length_m / 2 + 0.4
         x, y = pose.east_m + ahead * math.cos(pose.yaw_rad), pose.north_m + ahead * math.sin(pose.yaw_rad)
-        if self.map is not None:
-            self.map.mark_dead_end(x, y, 0.5)
-        # the wheels may have turned all along: odometry over the stall is not to be trusted
-        self.loc.distrust_odometry(max(1.0, self.cmd.linear * cfg.control.nominal_speed_mps * cfg.stall_s))
-        self.stuck.on_collision()
-        self._event("stall", east_m=round(x, 2), north_m=round(y, 2))
+        if driving:
+            if self.map is not None:
+                self.map.mark_dead_end(x, y, 0.5)
+            # the wheels may have turned all along: odometry over the stall is not to be trusted
+            self.loc.distrust_odometry(max(1.0, self.cmd.linear * cfg.control.nominal_speed_mps * cfg.stall_s))
+            if self.rec is None:
+                self.stuck.on_collision()
+        self.backoff = (now + cfg.backoff_s, self.loc.odom[:2].copy())
+        self._event("stall", east_m=round(x, 2), north_m=round(y, 2), turning=not driving)
+        return True
+
+    def _back_off(self, now: float) -> Command | None:
+        """Reverse straight out of a stall; None once far enough (or out of time)."""
+        if self.backoff is None:
+            return None
+        until, start = self.backoff
+        if now < until and float(np.hypot(*(self.loc.odom[:2] - start))) < self.cfg.backoff_m:
+            return Command(self.cfg.backoff_linear, 0.0, "stalled: back off")
+        self.backoff = None
+        self.sng.reset()
+        return STOP
 
     def _drive(self) -> Command:
         cfg = self.cfg

@@ -494,6 +494,44 @@ def test_a_stall_against_what_the_camera_missed_is_a_collision_and_recovery_goes
     assert_ends_stopped(rover)
 
 
+class PinnedRover(FakeRover):
+    """Nose to a post the camera does not see: until the robot has reversed 0.25 m from where it starts,
+    every turn and every forward move is refused (the wheels and the gyro read zero)."""
+
+    def _advance(self) -> None:
+        t = self.clock.now()
+        self.pinned = math.hypot(self.x, self.y) < 0.25 and (self.w != 0.0 or self.v > 0.0)
+        if self.pinned:
+            self.t_last = t
+            return
+        super()._advance()
+
+    async def telemetry(self) -> Telemetry:
+        import dataclasses
+
+        tel = await super().telemetry()
+        if getattr(self, "pinned", False):
+            tel = dataclasses.replace(tel, speed=0.0, rpms=[[0.0, 0.0, 0.0, 0.0, tel.timestamp]])
+        return tel
+
+
+@pytest.mark.parametrize("backoff_m", [0.4, 0.0])
+def test_a_robot_pinned_against_a_post_backs_off_before_it_turns(backoff_m):
+    clock = FakeClock()
+    rover = PinnedRover(clock, checkpoints_enu=((0.0, -10.0),))  # behind: it turns in place first
+    cfg = NavigatorConfig(time_limit_s=120.0, backoff_m=backoff_m)
+    res = run(Navigator(rover, OpenGround(), PROFILE, cfg, clock=clock))
+    stalls = [e for e in res.events if e["event"] == "stall"]
+    if backoff_m == 0.0:  # no back-off: every turn is refused, the robot never leaves the post
+        assert res.status != "completed" and math.hypot(rover.x, rover.y) < 0.25
+        return
+    assert stalls and stalls[0]["turning"]  # a refused turn, not a drive, gave it away
+    assert res.status == "completed", (res.status, res.message, [e["event"] for e in res.events][-12:])
+    reversed_first = [c for c in rover.controls if c[1] < 0]
+    assert reversed_first and reversed_first[0][0] < 30.0  # it backed off within seconds, not after scans
+    assert_ends_stopped(rover)
+
+
 class EdgeAhead:
     """Standing at an angle to the edge of a crossing: facing north, the right half of the view is road
     (blocked, and the near front with it); turned 25 degrees left, all is drivable."""
