@@ -44,6 +44,12 @@ class RouteConfig:
     #: little more, and the robot turns back and forth instead of driving
     keep_ratio: float = 1.3
     trail_radius_m: float = 0.5  #: the trail driven is free whatever the camera said there
+    #: when the known map walls the goal off, ground seen blocked costs this per metre instead (dead ends
+    #: stay closed): the route then follows the known paths and crosses the thinnest wall — often a strip
+    #: misread at a path's end — instead of leaving the robot to aim straight at the checkpoint across
+    #: everything (campus_loop: the grass round a narrow path read blocked, and the robot left the path
+    #: for the lawn). None = no route then
+    walled_cost: float | None = 40.0
 
 
 @dataclass
@@ -92,8 +98,11 @@ class RoutePlanner:
     def __init__(self, config: RouteConfig | None = None) -> None:
         self.config = config or RouteConfig()
 
-    def cost_grid(self, m: LocalMap, window: tuple[int, int, int, int]) -> tuple[np.ndarray, np.ndarray]:
-        """(per-cell cost per cell step, negative = impassable as skimage wants it; seen cells) in the window."""
+    def cost_grid(
+        self, m: LocalMap, window: tuple[int, int, int, int], soft_walls: bool = False
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """(per-cell cost per cell step, negative = impassable as skimage wants it; seen cells) in the window;
+        ``soft_walls``: ground seen blocked costs ``walled_cost`` instead of closing."""
         c = self.config
         iy0, iy1, ix0, ix1 = window
         count = m.count[iy0:iy1, ix0:ix1]
@@ -107,7 +116,7 @@ class RoutePlanner:
         far = seen & ~close  # seen only from afar: never dearer than far_blocked_cost
         cost[far] = np.minimum(cost[far], c.far_blocked_cost)
         cost[blocked & far] = c.far_blocked_cost
-        cost[blocked & close] = -1.0
+        cost[blocked & close] = c.walled_cost if soft_walls and c.walled_cost is not None else -1.0
         cost[m.dead[iy0:iy1, ix0:ix1]] = -1.0
         cost[m.visits[iy0:iy1, ix0:ix1] > 0] = 1.0  # driven: free, whatever a frame said
         return cost, seen
@@ -133,18 +142,24 @@ class RoutePlanner:
         ix1, iy1 = ix1 + 1, iy1 + 1
         if ix1 - ix0 < 3 or iy1 - iy0 < 3:
             return None
-        cost, seen = self.cost_grid(m, (iy0, iy1, ix0, ix1))
+        window = (iy0, iy1, ix0, ix1)
         six, siy = m.cell(sx, sy)
         gix, giy = m.cell(gx, gy)
         s, g = (siy - iy0, six - ix0), (giy - iy0, gix - ix0)
-        r = max(1, int(round(c.trail_radius_m / m.res)))
-        sl = (slice(max(0, s[0] - r), s[0] + r + 1), slice(max(0, s[1] - r), s[1] + r + 1))
-        cost[sl] = np.where(cost[sl] < 0, 1.0, cost[sl])  # the robot stands somewhere passable
-        if cost[g] < 0:
-            cost[g] = c.unknown_cost  # the checkpoint is a place to reach, whatever was seen near it
-        mcp = MCP_Geometric(cost, fully_connected=True)
-        costs, _ = mcp.find_costs([s], [g], find_all_ends=False)
-        if not math.isfinite(float(costs[g])):
+        for soft in (False, True):
+            if soft and c.walled_cost is None:
+                return None
+            cost, seen = self.cost_grid(m, window, soft_walls=soft)
+            r = max(1, int(round(c.trail_radius_m / m.res)))
+            sl = (slice(max(0, s[0] - r), s[0] + r + 1), slice(max(0, s[1] - r), s[1] + r + 1))
+            cost[sl] = np.where(cost[sl] < 0, 1.0, cost[sl])  # the robot stands somewhere passable
+            if cost[g] < 0:
+                cost[g] = c.unknown_cost  # the checkpoint is a place to reach, whatever was seen near it
+            mcp = MCP_Geometric(cost, fully_connected=True)
+            costs, _ = mcp.find_costs([s], [g], find_all_ends=False)
+            if math.isfinite(float(costs[g])):
+                break
+        else:
             return None
         cells = np.asarray(mcp.traceback(g), float)
         xy = np.stack([m.x0 + (cells[:, 1] + ix0 + 0.5) * m.res, m.y0 + (cells[:, 0] + iy0 + 0.5) * m.res], axis=1)

@@ -69,12 +69,36 @@ def test_dead_ends_are_impassable_and_the_trail_is_free():
     m = new_map()
     paint(m, -30.0, 10.0, 30.0, 11.0, 0.0)  # a seen wall the whole width of the window ...
     m.mark_dead_end(40.0, 10.5, 8.0)  # ... and a dead end where it ends on the right
-    assert RoutePlanner(RouteConfig(margin_m=12.0)).plan(m, (0.0, 0.0), (0.0, 30.0)) is None
+    assert RoutePlanner(RouteConfig(margin_m=12.0, walled_cost=None)).plan(m, (0.0, 0.0), (0.0, 30.0)) is None
     # having driven through the wall (the camera was wrong there) opens it
     for y in np.arange(0.0, 14.0, 0.6):
         m.visit(0.0, float(y))
     route = RoutePlanner(RouteConfig(margin_m=12.0)).plan(m, (0.0, 0.0), (0.0, 30.0))
     assert route is not None and route.length_m < 32.0
+
+
+def test_walled_off_the_route_still_follows_known_paths_and_crosses_the_thinnest_wall():
+    """A known path leads east then north to the goal, but its last stretch is painted shut (2 m, seen
+    close) and the ground all round reads blocked: no open route. The fallback crosses the 2 m strip at
+    the end of the path rather than the 8 m of blocked ground straight toward the goal."""
+    m = new_map()
+    paint(m, -20.0, -2.0, 20.0, 40.0, 0.0)  # everything seen blocked ...
+    paint(m, -0.5, -0.5, 12.5, 0.5, 1.0)  # ... but a path east
+    paint(m, 11.5, -0.5, 12.5, 20.0, 1.0)  # ... and north
+    paint(m, 11.5, 20.0, 12.5, 22.0, 0.0)  # shut for 2 m
+    paint(m, -0.5, 22.0, 12.5, 23.0, 1.0)  # then open west to the goal
+    paint(m, -0.5, 23.0, 0.5, 30.0, 1.0)
+    walled = RoutePlanner(RouteConfig(margin_m=12.0, walled_cost=None)).plan(m, (0.0, 0.0), (0.0, 30.0))
+    assert walled is None
+    route = RoutePlanner(RouteConfig(margin_m=12.0)).plan(m, (0.0, 0.0), (0.0, 30.0))
+    assert route is not None
+    assert route.length_m > 50.0  # round by the known path (east 12, north 23, west 12, north 7) ...
+    mid = route.path_xy[np.argmin(np.abs(route.path_xy[:, 1] - 10.0))]
+    assert mid[0] > 11.0  # ... not straight across the blocked middle
+    # dead ends stay closed even then
+    m.mark_dead_end(12.0, 21.0, 2.5)
+    around = RoutePlanner(RouteConfig(margin_m=12.0)).plan(m, (0.0, 0.0), (0.0, 30.0))
+    assert around is None or not (np.hypot(around.path_xy[:, 0] - 12.0, around.path_xy[:, 1] - 21.0) < 2.0).any()
 
 
 def test_route_geometry_helpers():
@@ -126,7 +150,7 @@ def test_a_wall_seen_only_from_afar_is_dear_not_closed_until_seen_close():
     route = RoutePlanner(RouteConfig(margin_m=12.0)).plan(m, (0.0, 0.0), (0.0, 30.0))
     assert route is not None and route.length_m < 32.0  # straight through the far-seen "wall"
     paint(m, -30.0, 10.0, 30.0, 11.0, 0.0, range_m=2.0)  # now seen from 2 m: a wall
-    assert RoutePlanner(RouteConfig(margin_m=12.0)).plan(m, (0.0, 0.0), (0.0, 30.0)) is None
+    assert RoutePlanner(RouteConfig(margin_m=12.0, walled_cost=None)).plan(m, (0.0, 0.0), (0.0, 30.0)) is None
     # with a gap to the side, the far-seen wall still costs enough to prefer a seen-free gap nearby
     m2 = new_map()
     paint(m2, -30.0, 10.0, 30.0, 11.0, 0.0, range_m=7.0)
