@@ -109,8 +109,11 @@ class LocalMap:
     At night (``fuse(..., ranged=True)``) views weigh by range: a cell seen from 2 m outweighs what the
     fading edge of the lamp's beam said about it, and ``nearest`` keeps the closest range each cell was
     seen from, so the route planner can tell "seen to be blocked" from "looked blocked at the edge of
-    the light". By day every view counts fully and as close (the camera sees the whole BEV well, and
-    softening far obstacles there let routes cut across roads seen from the sidewalk).
+    the light". By day every view counts fully (the camera sees the whole BEV well), but ``nearest`` is
+    kept too: ground seen blocked only from the BEV's far rows is often the far side of a road that a
+    crossing leads to (the classical model grows its region from the robot's feet, so the far kerb is
+    cut off until the zebra joins it), and a route that treats it as a wall walks the robot along the
+    road looking for a way round that is not there (city_junctions: 100 m west along the top row).
     """
 
     #: ranged views weigh 1 up to ``full_weight_m`` and fall linearly to ``far_weight`` at ``far_m``
@@ -169,7 +172,7 @@ class LocalMap:
             self.count[iy, ix] *= 0.8
             np.add.at(self.trav_sum, (iy, ix), v)
             np.add.at(self.count, (iy, ix), 1.0)
-            self.nearest[iy, ix] = 0.0
+            np.minimum.at(self.nearest, (iy, ix), np.hypot(xr, yf)[ok].astype(np.float32))
             return
         rng = np.hypot(xr, yf)[ok].astype(np.float32)
         w = self.range_weight(rng)

@@ -33,9 +33,9 @@ class RouteConfig:
     marginal_cost: float = 8.0
     unknown_cost: float = 2.5  #: never-seen ground: passable, at this price per metre
     #: blocked ground is impassable only once seen from this close; seen blocked only from farther (at
-    #: night, the lamp's fading beam: LocalMap keeps ranges only then) it is passable at
-    #: ``far_blocked_cost`` per metre, so a path that looked closed is still worth a look, and a closer
-    #: view settles it
+    #: night the lamp's fading beam, by day the far side of a road before the crossing joins it) it is
+    #: passable at ``far_blocked_cost`` per metre, so a way that looked closed is still worth a look, and
+    #: a closer view settles it
     confident_range_m: float = 5.0
     far_blocked_cost: float = 5.0
     lookahead_m: float = 5.0  #: the BEV planner's goal is this far along the route

@@ -85,7 +85,7 @@ def test_local_map_fuses_trail_and_forgets_on_request():
 def test_local_map_at_night_near_views_outweigh_far_ones():
     """At night a cell that looked blocked at the beam's fading edge and free from 2 m reads free, a later
     far glance barely moves a near view, and the closest range each cell was seen from is kept. By day
-    every view counts fully and as close."""
+    every view counts fully, and the closest range is kept as well."""
     g = GridSpec(120, 120, 8.0 / 120)
     p_far, p_near = pose(0.0, -5.0), pose(0.0, 1.0)  # facing north, the cell at y = 3 is 8 m / 2 m ahead
     cell = (np.array([0.0]), np.array([2.9]))
@@ -106,4 +106,4 @@ def test_local_map_at_night_near_views_outweigh_far_ones():
     assert 0.5 < float(day.traversability(*cell)[0]) < 0.6  # a plain running mean
     day.fuse(zeros, g, p_far)
     assert float(day.traversability(*cell)[0]) < 0.5
-    assert float(day.nearest[iy, ix]) == 0.0  # by day, whatever was seen counts as seen close
+    assert float(day.nearest[iy, ix]) < 2.2  # by day too, the closest range is kept

@@ -38,6 +38,9 @@ class DelayedTurner:
         return yaw, w
 
 
+SETTLED_RAD = math.radians(4.0)  #: the turner stops commanding within this of the target
+
+
 def _turn_sequence(
     targets_deg: list[float], latency_s: float, rate: float, enabled: bool
 ) -> tuple[CommandResponse, list[list[float]]]:
@@ -59,7 +62,7 @@ def _turn_sequence(
             if k % 5 == 0:  # a command
                 b = float(wrap_pi(target - (seen_yaw + resp.pending_yaw(t))))
                 ctl = replace(cfg, nominal_yaw_rate_rps=resp.yaw_rate_per_unit)
-                angular = turn_command(b, ctl).angular if abs(b) > cfg.align_tolerance_rad / 2 else 0.0
+                angular = turn_command(b, ctl).angular if abs(b) > SETTLED_RAD else 0.0
                 resp.sent(t, angular)
                 plant.send(t, angular)
             plant.step(t, dt)
