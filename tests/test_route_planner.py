@@ -88,16 +88,16 @@ def test_walled_off_the_route_still_follows_known_paths_and_crosses_the_thinnest
     paint(m, 11.5, 20.0, 12.5, 22.0, 0.0)  # shut for 2 m
     paint(m, -0.5, 22.0, 12.5, 23.0, 1.0)  # then open west to the goal
     paint(m, -0.5, 23.0, 0.5, 30.0, 1.0)
-    walled = RoutePlanner(RouteConfig(margin_m=12.0, walled_cost=None)).plan(m, (0.0, 0.0), (0.0, 30.0))
-    assert walled is None
-    route = RoutePlanner(RouteConfig(margin_m=12.0)).plan(m, (0.0, 0.0), (0.0, 30.0))
+    walled = RoutePlanner(RouteConfig(margin_m=12.0)).plan(m, (0.0, 0.0), (0.0, 30.0))
+    assert walled is None  # off by default
+    route = RoutePlanner(RouteConfig(margin_m=12.0, walled_cost=40.0)).plan(m, (0.0, 0.0), (0.0, 30.0))
     assert route is not None
     assert route.length_m > 50.0  # round by the known path (east 12, north 23, west 12, north 7) ...
     mid = route.path_xy[np.argmin(np.abs(route.path_xy[:, 1] - 10.0))]
     assert mid[0] > 11.0  # ... not straight across the blocked middle
     # dead ends stay closed even then
     m.mark_dead_end(12.0, 21.0, 2.5)
-    around = RoutePlanner(RouteConfig(margin_m=12.0)).plan(m, (0.0, 0.0), (0.0, 30.0))
+    around = RoutePlanner(RouteConfig(margin_m=12.0, walled_cost=40.0)).plan(m, (0.0, 0.0), (0.0, 30.0))
     assert around is None or not (np.hypot(around.path_xy[:, 0] - 12.0, around.path_xy[:, 1] - 21.0) < 2.0).any()
 
 
