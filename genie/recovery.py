@@ -167,14 +167,14 @@ class LocalMap:
         wx, wy = pose.to_world(xr, yf)
         ix, iy, ok = self.cells(wx, wy)
         ix, iy, v = ix[ok], iy[ok], vals[fin][ok]
+        rng = np.hypot(xr, yf)[ok].astype(np.float32)
+        np.minimum.at(self.nearest, (iy, ix), rng)
         if not ranged:
             self.trav_sum[iy, ix] *= 0.8  # once per cell (fancy indexing), however many samples land in it
             self.count[iy, ix] *= 0.8
             np.add.at(self.trav_sum, (iy, ix), v)
             np.add.at(self.count, (iy, ix), 1.0)
-            np.minimum.at(self.nearest, (iy, ix), np.hypot(xr, yf)[ok].astype(np.float32))
             return
-        rng = np.hypot(xr, yf)[ok].astype(np.float32)
         w = self.range_weight(rng)
         # each cell's old evidence decays once per frame, by its nearest sample's weight
         uniq, inv = np.unique(iy * self.n + ix, return_inverse=True)
@@ -185,7 +185,6 @@ class LocalMap:
         self.count[uy, ux] *= d_cell
         np.add.at(self.trav_sum, (iy, ix), w * v)
         np.add.at(self.count, (iy, ix), w)
-        np.minimum.at(self.nearest, (iy, ix), rng)
 
     def range_weight(self, range_m: np.ndarray) -> np.ndarray:
         """How much a view from this range counts (1 near, ``far_weight`` at the BEV's far edge)."""

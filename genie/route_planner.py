@@ -147,12 +147,10 @@ class RoutePlanner:
         six, siy = m.cell(sx, sy)
         gix, giy = m.cell(gx, gy)
         s, g = (siy - iy0, six - ix0), (giy - iy0, gix - ix0)
-        for soft in (False, True):
-            if soft and c.walled_cost is None:
-                return None
+        r = max(1, int(round(c.trail_radius_m / m.res)))
+        sl = (slice(max(0, s[0] - r), s[0] + r + 1), slice(max(0, s[1] - r), s[1] + r + 1))
+        for soft in (False,) if c.walled_cost is None else (False, True):
             cost, seen = self.cost_grid(m, window, soft_walls=soft)
-            r = max(1, int(round(c.trail_radius_m / m.res)))
-            sl = (slice(max(0, s[0] - r), s[0] + r + 1), slice(max(0, s[1] - r), s[1] + r + 1))
             cost[sl] = np.where(cost[sl] < 0, 1.0, cost[sl])  # the robot stands somewhere passable
             if cost[g] < 0:
                 cost[g] = c.unknown_cost  # the checkpoint is a place to reach, whatever was seen near it
