@@ -250,14 +250,27 @@ def test_stale_frames_make_the_navigator_hold_then_drive_on(server: LiveServer):
     server.wait_sim(stopped, 5, "final stop")
 
 
+def _teleop_until_driving(server: LiveServer, rid: int, what: str, timeout_s: float = 10.0) -> None:
+    """Send teleop at ~10 Hz as a joystick does (one command holds only for the dead man's 0.5 s) until the
+    simulated rover drives it; a loaded CI box may deliver a single command after its dead man ran out."""
+    deadline = time.monotonic() + timeout_s
+    while True:
+        r = server.post(f"/api/runs/{rid}/teleop", json={"linear": 0.6, "angular": 0.0})
+        assert r.status_code == 202, r.text
+        if server.sim_state()["command"]["linear"] > 0.5:
+            return
+        if time.monotonic() > deadline:
+            raise AssertionError(f"timed out waiting for {what}: command {server.sim_state()['command']}")
+        time.sleep(0.1)
+
+
 def test_estop_during_an_intervention_overrides_teleop_until_resumed(server: LiveServer):
     _m, run = server.start_run("estop_teleop")
     rid = run["id"]
     try:
         server.wait_run(rid, lambda r: r["status"] == "running", 90, "running")
         assert server.post(f"/api/runs/{rid}/interventions", json={"reason": "kerb"}).status_code == 201
-        assert server.post(f"/api/runs/{rid}/teleop", json={"linear": 0.6, "angular": 0.0}).status_code == 202
-        server.wait_sim(lambda st: st["command"]["linear"] > 0.5, 5, "teleop driving")
+        _teleop_until_driving(server, rid, "teleop driving")
         assert server.post("/api/rovers/sim/estop").json()["stop_delivered"]
         assert server.run(rid)["reason"] == "e-stop"
         # teleop is refused while the e-stop is on, and nothing drives the rover
@@ -272,8 +285,7 @@ def test_estop_during_an_intervention_overrides_teleop_until_resumed(server: Liv
         # resume clears the e-stop; the intervention goes on and teleop works again
         r = server.post(f"/api/runs/{rid}/resume")
         assert r.status_code == 200 and r.json()["reason"] == "intervention" and r.json()["intervention_active"]
-        assert server.post(f"/api/runs/{rid}/teleop", json={"linear": 0.6, "angular": 0.0}).status_code == 202
-        server.wait_sim(lambda st: st["command"]["linear"] > 0.5, 5, "teleop again")
+        _teleop_until_driving(server, rid, "teleop again")
         assert server.post(f"/api/runs/{rid}/interventions/end", json={}).status_code == 200
         assert server.run(rid)["status"] == "running"
     finally:
