@@ -253,15 +253,13 @@ def test_stale_frames_make_the_navigator_hold_then_drive_on(server: LiveServer):
 def _teleop_until_driving(server: LiveServer, rid: int, what: str, timeout_s: float = 10.0) -> None:
     """Send teleop at ~10 Hz as a joystick does (one command holds only for the dead man's 0.5 s) until the
     simulated rover drives it; a loaded CI box may deliver a single command after its dead man ran out."""
-    deadline = time.monotonic() + timeout_s
-    while True:
+
+    def send_and_check(state: dict) -> bool:
         r = server.post(f"/api/runs/{rid}/teleop", json={"linear": 0.6, "angular": 0.0})
         assert r.status_code == 202, r.text
-        if server.sim_state()["command"]["linear"] > 0.5:
-            return
-        if time.monotonic() > deadline:
-            raise AssertionError(f"timed out waiting for {what}: command {server.sim_state()['command']}")
-        time.sleep(0.1)
+        return state["command"]["linear"] > 0.5
+
+    server.wait_sim(send_and_check, timeout_s, what)
 
 
 def test_estop_during_an_intervention_overrides_teleop_until_resumed(server: LiveServer):
