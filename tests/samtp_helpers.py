@@ -9,11 +9,13 @@ import numpy as np
 import torch
 from PIL import Image
 
-FACTS = Path(__file__).resolve().parents[1].parent / "shared" / "facts" / "samtp_checkpoint_keys.tsv"
+from tests.real_data import FACTS
+
+CHECKPOINT_KEYS = FACTS / "samtp_checkpoint_keys.tsv"
 
 
 def expected_keys() -> list[tuple[str, list[int]]]:
-    rows = [line.rstrip("\n").split("\t") for line in FACTS.read_text().splitlines()[1:] if line.strip()]
+    rows = [line.rstrip("\n").split("\t") for line in CHECKPOINT_KEYS.read_text().splitlines()[1:] if line.strip()]
     return [(k, json.loads(s)) for k, s in rows]
 
 

@@ -13,6 +13,7 @@ from genie.perception.augment import Augment, AugmentConfig, adjust_color, jpeg
 from genie.perception.classical import ClassicalConfig
 from genie.perception.data import TraversabilityDataset, check_dataset, make_splits, read_split, split_samples
 from genie.perception.metrics import intersection_union, iou, mean_iou, pooled_iou
+from tests.real_data import corridor_logits, corridor_rgb
 from tests.samtp_helpers import road_scene, write_dataset
 from tests.sim_helpers import pixel_materials
 
@@ -102,9 +103,9 @@ def test_classical_calls_the_path_under_a_low_sun_unknown_not_blocked():
     assert false_ground <= false_ground_before + 0.01
 
 
-def test_classical_on_the_real_corridor_agrees_with_samtp(real_dir):
-    rgb = np.load(real_dir / "corridor_rgb.npy")
-    samtp = np.load(real_dir / "corridor_samtp_logits.npy") > 0
+def test_classical_on_the_real_corridor_agrees_with_samtp():
+    rgb = corridor_rgb()
+    samtp = corridor_logits() > 0
     t = ClassicalTraversability().predict(rgb)
     assert iou(t > 0.5, samtp) > 0.75
     assert not (t[:200] > 0.5).any()  # ceiling and walls far up are not ground

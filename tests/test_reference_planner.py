@@ -4,7 +4,6 @@ from __future__ import annotations
 
 import math
 import statistics
-from pathlib import Path
 
 import cv2
 import numpy as np
@@ -13,8 +12,8 @@ import pytest
 from genie.grid import GridSpec
 from genie.planning import synthetic as syn
 from genie.planning.reference import ReferencePlan, ReferencePlanner, build_reference_bank
+from tests.real_data import STRETCH_SKIP, shared_fixtures, stretch_bev_raw
 
-FIXTURES = Path("/work/shared/fixtures/real")
 #: Survivors of the 600 candidate curves with this implementation's generator and seed 42 (the
 #: authors' generator keeps 277; the midpoint sampling differs in details DESIGN.md does not give).
 EXPECTED_SURVIVORS_SEED_42 = 284
@@ -127,14 +126,13 @@ def stretch_bev_240() -> tuple[np.ndarray, float]:
 
     Resized as-is with cv2.INTER_LINEAR: cells that mix observed values with the −1 unknowns come out
     negative (unknown) or lowered, exactly as in the authors' pipeline. 134 × 0.03 m = 4.02 m over
-    240 cells → 0.01675 m per cell.
+    240 cells → 0.01675 m per cell. Skips where the BEV is absent.
     """
-    t = np.load(FIXTURES / "stretch_bev_traversability.npy")
+    t = stretch_bev_raw()
     assert t.shape == (134, 134)
     return cv2.resize(t, (240, 240), interpolation=cv2.INTER_LINEAR), 134 * 0.03 / 240
 
 
-@pytest.mark.skipif(not (FIXTURES / "stretch_bev_traversability.npy").exists(), reason="fixture missing")
 def test_runs_on_the_real_stretch_bev(planner: ReferencePlanner) -> None:
     bev, res = stretch_bev_240()
     plan = planner.plan(bev, (0.0, 3.0), res)
@@ -144,20 +142,25 @@ def test_runs_on_the_real_stretch_bev(planner: ReferencePlanner) -> None:
     assert np.all(grid.contains_xy(plan.path_xy_m[:, 0], plan.path_xy_m[:, 1]))
     assert plan.path_xy_m[-1, 1] > 1.0
     # The planner resizes a 134×134 map itself too, keeping its metric size.
-    raw = np.load(FIXTURES / "stretch_bev_traversability.npy")
+    raw = stretch_bev_raw()
     plan2 = planner.plan(raw, (0.0, 3.0), 0.03)
     assert plan2.status == "ok" and plan2.path_xy_m[:, 1].max() < 4.1
 
 
 def test_median_time_per_plan_with_prebuilt_bank(planner: ReferencePlanner) -> None:
-    bev, res = stretch_bev_240()
     scene = syn.evaluation_set(1, seed=3)[0]
-    rows = []
-    for name, m, r, goal in (
-        ("stretch_bev", bev, res, (0.0, 3.0)),
+    maps = [
         ("junction", scene.traversability, scene.resolution_m, scene.goal_xy_m),
         ("open", np.ones((240, 240), np.float32), 8.0 / 240, (0.0, 30.0)),
-    ):
+    ]
+    # the real map is timed where it exists; the synthetic ones keep the bound tested in a plain clone
+    if (shared_fixtures() / "stretch_bev_traversability.npy").exists():
+        bev, res = stretch_bev_240()
+        maps.insert(0, ("stretch_bev", bev, res, (0.0, 3.0)))
+    else:
+        print(f"\nstretch_bev row left out: {STRETCH_SKIP}")
+    rows = []
+    for name, m, r, goal in maps:
         planner.plan(m, goal, r)  # warm-up (sklearn/OpenMP start-up)
         runs = [planner.plan(m, goal, r) for _ in range(7)]
         total = statistics.median(p.timings_ms["total"] for p in runs)

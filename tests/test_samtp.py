@@ -14,6 +14,7 @@ from genie.perception.checkpoint import CheckpointError, load_state_dict_strict,
 from genie.perception.prompt import LearnedPrompt
 from genie.perception.samtp import SamTP
 from genie.perception.transforms import IMAGENET_MEAN, IMAGENET_STD, postprocess_logits, preprocess
+from tests.real_data import corridor_logits, corridor_rgb
 from tests.samtp_helpers import expected_keys, randomize_
 
 
@@ -216,10 +217,10 @@ def test_bf16_autocast_runs_and_returns_float32(small):
         small.configure(precision="int8")
 
 
-def test_real_fixture_logits_through_predict_give_the_corridor(real_dir, monkeypatch):
+def test_real_fixture_logits_through_predict_give_the_corridor(monkeypatch):
     """The authors' logits for the corridor frame, fed through our post-processing and predict path."""
-    rgb = np.load(real_dir / "corridor_rgb.npy")
-    logits = np.load(real_dir / "corridor_samtp_logits.npy")
+    rgb = corridor_rgb()
+    logits = corridor_logits()
     low = F.interpolate(torch.from_numpy(logits)[None, None], size=(256, 256), mode="area")
     model = SamTP(image_size=128)
     monkeypatch.setattr(model, "low_res_logits", lambda x: (low, torch.ones(1, 1)))
