@@ -100,7 +100,7 @@ def run_out(
             intervention_active=sup.intervention_id is not None,
             score=ScoreOut.model_validate(sup.score()),
         )
-        if sup.recorder is not None and getattr(sup.recorder, "path", None):
-            data["has_recording"] = Path(sup.recorder.path).is_file()
+        if sup.recording_path is not None:
+            data["has_recording"] = sup.recording_path.is_file()
     data["active"] = data["status"] in ACTIVE_STATUSES
     return RunOut.model_validate(data)

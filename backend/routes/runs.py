@@ -45,9 +45,8 @@ def start_run(body: RunCreate, s: SessionDep, manager: ManagerDep, settings: Set
     slot = manager.rovers.get(body.rover)
     if slot is None:
         raise HTTPException(404, f"rover {body.rover!r} not found; rovers: {', '.join(manager.rovers)}")
-    busy = s.exec(select(Run.id).where(Run.rover == body.rover, Run.status.in_(ACTIVE_STATUSES))).first()  # type: ignore[attr-defined]
-    if busy is not None or slot.active_run_id is not None:
-        raise HTTPException(409, f"rover {body.rover!r} already has an active run ({busy or slot.active_run_id})")
+    if slot.active_run_id is not None:  # the manager, not the database, knows what is active (see run_manager)
+        raise HTTPException(409, f"rover {body.rover!r} already has an active run ({slot.active_run_id})")
     perception = body.perception or ("samtp" if settings.samtp_checkpoint else "classical")
     if perception == "samtp" and not settings.samtp_checkpoint:
         raise HTTPException(422, "perception samtp needs GENIE_SAMTP_CHECKPOINT on the server")
@@ -110,9 +109,15 @@ def show_run(run_id: int, s: SessionDep, manager: ManagerDep) -> RunOut:
 
 
 def _control(run_id: int, s: SessionDep, manager: ManagerDep, action: str) -> RunOut:
-    run = get_run(s, run_id)
+    # the action first, from the manager's state: a failing database must not delay a pause or a stop
     sup = manager.get(run_id)
     if sup is None:
+        run = get_run(s, run_id)
+        if action == "stop" and run.status in ACTIVE_STATUSES:  # a record no supervisor owns: end it
+            run.status, run.reason = "interrupted", "no run was active for this record; ended on stop"
+            s.add(run)
+            s.commit()
+            return run_out(s, run, manager)
         raise HTTPException(409, f"run {run_id} is not active ({run.status})")
     try:
         getattr(sup, action)()
@@ -121,8 +126,7 @@ def _control(run_id: int, s: SessionDep, manager: ManagerDep, action: str) -> Ru
     if action == "stop":
         sup.done.wait(10.0)
         s.expire_all()
-        run = get_run(s, run_id)
-    return run_out(s, run, manager)
+    return run_out(s, get_run(s, run_id), manager)
 
 
 @router.post("/{run_id}/pause", response_model=RunOut, dependencies=[Write], responses=_409)
@@ -196,18 +200,14 @@ def run_trajectory(run_id: int, s: SessionDep, manager: ManagerDep) -> dict:
     run = get_run(s, run_id)
     sup = manager.get(run_id)
     if sup is not None:
-        pts = list(sup.trajectory)
-        nav = sup.nav
-        if nav is not None and sup.nav_running:
-            pts += sup.segment_trajectory(nav, list(nav.result.trajectory))
-        return {"points": pts}
+        return {"points": list(sup.trajectory)}
     return {"points": run.trajectory or []}
 
 
 def _recording_path(run: Run, manager: ManagerDep) -> Path | None:
     sup = manager.get(int(run.id))  # type: ignore[arg-type]
-    if sup is not None and sup.recorder is not None and getattr(sup.recorder, "path", None):
-        return Path(sup.recorder.path)
+    if sup is not None and sup.recording_path is not None:
+        return sup.recording_path
     return Path(run.recording_path) if run.recording_path else None
 
 

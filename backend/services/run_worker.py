@@ -1,0 +1,548 @@
+"""The run worker: one process per active run that owns the navigator, its rover link and its recording.
+
+Why a process: the control loop must keep its rate and the stop path must act whatever the API is doing
+(uploads, many polling browsers, a slow socket, a stuck database). In the server's interpreter every one
+of those competes for the same lock and event loop; here nothing but the run does. The server talks to the
+worker through :mod:`backend.services.run_channel` only.
+
+Safety: every way out ends in a stop command to the rover — the navigator's own on cancel, error or end,
+one more on a fresh connection after it, on SIGTERM / SIGINT / SIGHUP, and when the server goes away (its
+end of the pipe closes: crash, kill -9) the run is cancelled the same way.
+"""
+
+from __future__ import annotations
+
+import asyncio
+import contextlib
+import logging
+import math
+import os
+import queue
+import signal
+import threading
+import time
+from dataclasses import dataclass, replace
+from multiprocessing.connection import Connection
+from typing import Any
+
+import numpy as np
+
+from backend.services import run_channel as ch
+from backend.services.overlays import FRAME_BEV, FRAME_CAMERA, bev_jpeg, camera_jpeg, plan_message
+from backend.services.rover_stop import stop_url
+from genie.control import Command, ControlConfig
+from genie.geo import LocalFrame
+from genie.navigator import CycleInfo, Navigator, NavigatorConfig, RunResult, Target
+from genie.planning import PlannerConfig
+from genie.robots import RobotProfile
+from missions import Mission
+
+log = logging.getLogger("genie.run_worker")
+
+#: navigator result status → run status
+FINAL_STATUS = {
+    "completed": "completed",
+    "cancelled": "stopped",
+    "timeout": "timeout",
+    "stuck": "stuck",
+    "flipped": "flipped",
+    "error": "failed",
+    "lost_link": "paused",
+    "stale_frames": "paused",
+}
+
+#: droppable reports waiting for the pipe beyond this are dropped (the server is behind)
+MAX_BACKLOG = 16
+
+
+@dataclass(frozen=True)
+class WorkerSpec:
+    """Everything a worker needs, picklable: the mission, the prepared rover and the run's options."""
+
+    run_id: int
+    mission: Mission
+    frame_origin: tuple[float, float]
+    rover_url: str
+    profile: RobotProfile
+    scenario: str | None
+    lamp: int | None
+    strategy: str = "fusion"
+    control: str = "continuous"
+    perception: str = "classical"
+    samtp_checkpoint: str | None = None
+    live_fps: float = 5.0
+    teleop_deadman_s: float = 0.5
+    stop_retry_s: float = 1.0
+    navigator: dict | None = None  #: NavigatorConfig field overrides
+    recording_path: str | None = None
+    rerun_grpc_url: str | None = None
+    rover_id: str = "sim"
+
+
+class ReportSender:
+    """Sends reports from a thread of its own, so a server that is slow to read never blocks the loop."""
+
+    def __init__(self, conn: Connection) -> None:
+        self.conn = conn
+        self.q: queue.Queue[Any] = queue.Queue()
+        self.dropped = 0
+        self.broken = False
+        self.thread = threading.Thread(target=self._work, daemon=True, name="genie-reports")
+        self.thread.start()
+
+    def send(self, msg: Any) -> None:
+        if isinstance(msg, ch.DROPPABLE) and self.q.qsize() > MAX_BACKLOG:
+            self.dropped += 1
+            return
+        self.q.put(msg)
+
+    def close(self, timeout_s: float = 10.0) -> None:
+        self.q.put(None)
+        self.thread.join(timeout_s)
+
+    def _work(self) -> None:
+        while True:
+            msg = self.q.get()
+            if msg is None:
+                return
+            if self.broken:
+                continue
+            try:
+                self.conn.send(msg)
+            except (OSError, EOFError, ValueError):
+                self.broken = True  # the server is gone; the run cancels itself (see RunWorker._server_gone)
+
+
+class RunWorker:
+    def __init__(self, spec: WorkerSpec, cmds: Connection, reports: Connection) -> None:
+        self.spec, self.cmds = spec, cmds
+        self.out = ReportSender(reports)
+        self.loop: asyncio.AbstractEventLoop | None = None
+        self.nav: Navigator | None = None
+        self.hold: ch.Hold | None = None
+        self.cancelled = False
+        self.teleop: tuple[float, float, float] | None = None  #: (linear, angular, monotonic arrival)
+        self.iv_active, self.iv_seq = False, 0
+        self.live = False
+        self.flipped = False
+        self.elapsed_before = 0.0
+        self.segment_t0: float | None = None
+        self.segment_offset = 0.0
+        self._sent_points = 0  #: trajectory points of the current segment already reported
+        self._last_traj = self._last_tel = self._last_live = 0.0
+        self._resume = asyncio.Event()
+        self._tasks: set[asyncio.Future] = set()
+        self.recorder: Any = None
+        self.media: queue.Queue = queue.Queue(maxsize=3)
+        self.media_thread = threading.Thread(target=self._media_main, daemon=True, name="genie-media")
+
+    # -- time -----------------------------------------------------------------------------------------------
+
+    @property
+    def elapsed_s(self) -> float:
+        if self.segment_t0 is None:
+            return self.elapsed_before
+        return self.elapsed_before + (time.monotonic() - self.segment_t0)
+
+    def _clock(self) -> None:
+        self.out.send(ch.Clock(round(self.elapsed_s, 3), self.segment_t0 is not None))
+
+    def event(self, kind: str, data: dict, t: float | None = None) -> None:
+        self.out.send(ch.Event(kind, data, round(self.elapsed_s if t is None else t, 2)))
+
+    # -- directives (the pipe reader thread hands them to the loop) -----------------------------------------
+
+    def _read_directives(self) -> None:
+        loop = self.loop
+        assert loop is not None
+        while True:
+            try:
+                msg = self.cmds.recv()
+            except (EOFError, OSError):
+                with contextlib.suppress(RuntimeError):
+                    loop.call_soon_threadsafe(self._server_gone)
+                return
+            if isinstance(msg, ch.Teleop):  # stamped on arrival: the dead man measures from here
+                self.teleop = (max(-1.0, min(1.0, msg.linear)), max(-1.0, min(1.0, msg.angular)), time.monotonic())
+                continue
+            with contextlib.suppress(RuntimeError):  # the loop has closed: the run is over
+                loop.call_soon_threadsafe(self._apply, msg)
+
+    def _apply(self, msg: Any) -> None:
+        nav = self.nav
+        if isinstance(msg, ch.Hold):
+            self.hold = msg
+            if not msg.teleop:
+                self.teleop = None
+            if nav is not None:
+                nav.hold(msg.reason, self._teleop_command if msg.teleop else None)
+        elif isinstance(msg, ch.Release):
+            self.hold = None
+            if nav is not None:
+                nav.release()
+        elif isinstance(msg, ch.Cancel):
+            self.cancel()
+        elif isinstance(msg, ch.InterventionState):
+            self.iv_active, self.iv_seq = msg.active, msg.seq
+            if not msg.active:
+                self.teleop = None
+            if msg.mirror:
+                self._mirror("intervention_start" if msg.active else "intervention_end")
+        elif isinstance(msg, ch.ResumeLink):
+            self._resume.set()
+        elif isinstance(msg, ch.Live):
+            self.live = msg.on
+
+    def cancel(self) -> None:
+        self.cancelled = True
+        self._resume.set()
+        if self.nav is not None:
+            self.nav.cancel()
+
+    def _server_gone(self) -> None:
+        if not self.cancelled:
+            log.warning("run %s: the server went away; stopping the rover", self.spec.run_id)
+        self.cancel()
+
+    def _teleop_command(self) -> Command | None:
+        tp, hold = self.teleop, self.hold
+        if hold is None or not hold.teleop or tp is None or time.monotonic() - tp[2] > self.spec.teleop_deadman_s:
+            return None  # dead man: a stop
+        return Command(tp[0], tp[1], "teleop")
+
+    def _mirror(self, what: str) -> None:
+        """Tell the rover's SDK about an intervention (``/interventions/*``); a failure is an event, not an error."""
+        nav = self.nav
+        if nav is None:
+            return
+
+        async def go() -> None:
+            try:
+                await asyncio.wait_for(getattr(nav.rover, what)(), timeout=5.0)
+                self.event(f"rover_{what}", {})
+            except Exception as exc:
+                self.event("intervention_mirror_failed", {"call": what, "error": f"{type(exc).__name__}: {exc}"})
+
+        task = asyncio.ensure_future(go())
+        self._tasks.add(task)
+        task.add_done_callback(self._tasks.discard)
+
+    # -- the run --------------------------------------------------------------------------------------------
+
+    async def main(self) -> None:
+        self.loop = asyncio.get_running_loop()
+        for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
+            self.loop.add_signal_handler(sig, self.cancel)
+        threading.Thread(target=self._read_directives, daemon=True, name="genie-directives").start()
+        self.media_thread.start()
+        final = ("failed", "the run worker ended unexpectedly")
+        try:
+            final = await self._drive()
+        finally:
+            # a second stop after the navigator's own: a drive command still in flight (a jittery link can
+            # deliver it after the stop) or a lost stop must not leave the rover driving once the run has ended
+            await asyncio.sleep(0.3)
+            await asyncio.to_thread(stop_url, self.spec.rover_url)
+            self.media.put(None)
+            self.media_thread.join(timeout=10)
+            if self.recorder is not None:
+                with contextlib.suppress(Exception):
+                    self.recorder.close()
+            rec = self.spec.recording_path if self.recorder is not None else None
+            self.out.send(ch.Finished(final[0], final[1], self.flipped, round(self.elapsed_s, 2), rec))
+            self.out.close()
+
+    async def _drive(self) -> tuple[str, str]:
+        from genie.evaluation.runner import RunOptions as EvalOptions
+        from genie.evaluation.runner import build_model
+        from genie.rover import EarthRoverClient
+
+        spec, mission = self.spec, self.spec.mission
+        try:
+            model = await asyncio.to_thread(
+                build_model, EvalOptions(perception=spec.perception, samtp_checkpoint=spec.samtp_checkpoint), None
+            )
+        except Exception as exc:
+            self.event("start_failed", {"error": f"{type(exc).__name__}: {exc}"})
+            return "failed", f"could not start: {exc}"
+        rules_limit = mission.time_limit_s
+        cfg = NavigatorConfig(
+            control=ControlConfig(mode=spec.control),
+            planner=PlannerConfig(strategy=spec.strategy),
+            time_limit_s=rules_limit,
+            checkpoint_radius_m=mission.radius_m,
+            lamp=spec.lamp,
+        )
+        if spec.navigator:
+            cfg = replace(cfg, **spec.navigator)
+        targets = [
+            Target(c.sequence, c.latitude, c.longitude, mission.radius_for(c), c.name) for c in mission.checkpoints
+        ]
+        self.recorder = self._make_recorder(cfg.bev_projector(spec.profile))
+        self.event("run_start", {"rover": spec.rover_id, "url": spec.rover_url, "scenario": spec.scenario})
+        reached = 0
+        final: tuple[str, str] | None = None
+        while final is None:
+            rover = EarthRoverClient(spec.rover_url, timeout_s=5.0)
+            limit = None if rules_limit is None else max(1.0, rules_limit - self.elapsed_before)
+            nav = Navigator(
+                rover,
+                model,
+                spec.profile,
+                replace(cfg, time_limit_s=limit),
+                targets=targets,
+                start_index=reached,
+                on_event=self._on_nav_event,
+                on_cycle=self._on_cycle,
+                on_intervention=self._await_operator,
+            )
+            self.nav = nav
+            if self.hold is not None:
+                nav.hold(self.hold.reason, self._teleop_command if self.hold.teleop else None)
+            if self.cancelled:
+                nav.cancel()
+            self.segment_t0 = time.monotonic()
+            self.segment_offset = self.elapsed_before
+            self._sent_points = 0
+            self.out.send(ch.Started())
+            self._clock()
+            try:
+                result = await nav.run()
+            finally:
+                self.elapsed_before += time.monotonic() - self.segment_t0
+                self.segment_t0 = None
+                await rover.aclose()
+                self._report_trajectory(nav)
+                self._clock()
+            reached = nav.index
+            self.flipped = self.flipped or result.flipped
+            if result.status in ("lost_link", "stale_frames") and not self.cancelled:
+                await self._link_lost(result)
+                if self.cancelled:
+                    final = ("stopped", "stopped by the operator while the link was down")
+                continue
+            status = FINAL_STATUS.get(result.status, "failed")
+            final = ("stopped" if status == "paused" else status, result.message)
+        with contextlib.suppress(Exception):
+            if hasattr(model, "aclose"):
+                await model.aclose()
+        return final
+
+    def _make_recorder(self, projector: Any) -> Any:
+        from genie.recording import make_recorder
+
+        if self.spec.recording_path is None:
+            return None
+        rec = make_recorder(self.spec.recording_path, projector)
+        if self.spec.rerun_grpc_url and getattr(rec, "rec", None) is not None:
+            with contextlib.suppress(Exception):
+                import rerun as rr
+
+                rec.rec.set_sinks(rr.FileSink(str(rec.path)), rr.GrpcSink(self.spec.rerun_grpc_url))
+        return rec
+
+    async def _link_lost(self, result: RunResult) -> None:
+        """Keep sending stops until the rover takes one, then wait for the operator to resume."""
+        self.out.send(ch.LinkLost(result.message))
+        self.event("link_lost", {"message": result.message})
+        self.segment_t0 = time.monotonic()  # the run's clock (ERC time) keeps going while the link is down
+        self._clock()
+        try:
+            while not self.cancelled:
+                if await asyncio.to_thread(stop_url, self.spec.rover_url):
+                    break
+                await asyncio.sleep(self.spec.stop_retry_s)
+            if self.cancelled:
+                return
+            self._resume.clear()
+            self.event("link_restored", {"stop_sent": True})
+            self.out.send(ch.LinkBack())
+            await self._resume.wait()
+            if not self.cancelled:
+                self.event("resumed", {"after": "link_lost"})
+        finally:
+            self.elapsed_before += time.monotonic() - self.segment_t0
+            self.segment_t0 = None
+            self._clock()
+
+    async def _await_operator(self, info: dict) -> bool:
+        """The navigator asks for help (recovery exhausted): hold and drive teleop until an intervention ends."""
+        nav = self.nav
+        assert nav is not None
+        self.out.send(ch.Attention(True, info))
+        start = self.iv_seq if self.iv_active else None
+        try:
+            while not self.cancelled:
+                if not self.iv_active and start is not None:
+                    return True
+                if self.iv_active:
+                    start = self.iv_seq
+                cmd = self._teleop_command() if self.iv_active else None
+                with contextlib.suppress(Exception):
+                    await nav.rover.control(cmd.linear if cmd else 0.0, cmd.angular if cmd else 0.0, nav.cfg.lamp)
+                await asyncio.sleep(nav.cfg.tick_s)
+            return False
+        finally:
+            self.out.send(ch.Attention(False))
+
+    # -- navigator callbacks ----------------------------------------------------------------------------------
+
+    def _on_nav_event(self, ev: dict) -> None:
+        t = self.elapsed_before + float(ev.get("t", 0.0))
+        if self.recorder is not None:
+            with contextlib.suppress(Exception):
+                self.recorder.event({**ev, "t": t})
+        data = {k: v for k, v in ev.items() if k not in ("t", "event")}
+        self.event(ev.get("event", "?"), _plain_dict(data), t=t)
+
+    def _on_cycle(self, info: CycleInfo) -> None:
+        """Per perception cycle: reports and the media hand-off; nothing here waits."""
+        nav = self.nav
+        if nav is None:
+            return
+        t = self.elapsed_before + info.t
+        now = time.monotonic()
+        if now - self._last_traj >= 1.0:
+            self._last_traj = now
+            self._report_trajectory(nav)
+            self._clock()
+        if now - self._last_tel >= 0.2:
+            self._last_tel = now
+            self.out.send(ch.HubMessage(self._telemetry(t, info, nav)))
+        frames = self.live and now - self._last_live >= 1.0 / self.spec.live_fps
+        if frames:
+            self._last_live = now
+        with contextlib.suppress(queue.Full):  # the media thread is behind: drop this cycle, never wait
+            self.media.put_nowait((t, info, nav, frames))
+
+    def _media_main(self) -> None:
+        """Rerun logging and JPEG encoding of the live camera / BEV frames, beside the control loop."""
+        while True:
+            item = self.media.get()
+            if item is None:
+                return
+            t, info, nav, frames = item
+            if self.recorder is not None:
+                try:
+                    self.recorder.cycle(replace(info, t=t))
+                except Exception:
+                    log.exception("recording failed")
+            if not frames:
+                continue
+            self.out.send(
+                ch.HubMessage(plan_message(t, info.plan, info.goal_xy_m, route_enu=self._route_enu(nav, info)))
+            )
+            try:
+                cam = camera_jpeg(info.frame.image, info.traversability, nav.projector, info.plan)
+                self.out.send(ch.Frame(FRAME_CAMERA, cam))
+                self.out.send(ch.Frame(FRAME_BEV, bev_jpeg(info.bev, nav.projector, info.plan)))
+            except Exception:
+                log.exception("live frame encoding failed")
+
+    # -- frames and messages ----------------------------------------------------------------------------------
+
+    def mission_enu(self, src: LocalFrame, east_m: Any, north_m: Any) -> tuple[Any, Any]:
+        """Points in a navigator's own ENU frame → the mission's ENU frame, the one the API and the map use."""
+        lat, lon, _alt = src.to_geodetic(east_m, north_m)
+        return LocalFrame(*self.spec.frame_origin).to_enu(lat, lon)
+
+    def _route_enu(self, nav: Navigator, info: CycleInfo) -> np.ndarray | None:
+        route, src = info.route_xy, nav.loc.frame
+        if route is None or src is None or len(route) < 2:
+            return None
+        e, n = self.mission_enu(src, route[:, 0], route[:, 1])
+        return np.stack([np.asarray(e, float), np.asarray(n, float)], axis=1)
+
+    def _report_trajectory(self, nav: Navigator) -> None:
+        """The segment's trajectory points not reported yet, in run time and the mission's ENU frame."""
+        points = nav.result.trajectory[self._sent_points :]
+        src = nav.loc.frame
+        if not points or src is None:
+            return
+        self._sent_points += len(points)
+        arr = np.asarray(points, float)
+        e, n = self.mission_enu(src, arr[:, 1], arr[:, 2])
+        t = arr[:, 0] + self.segment_offset
+        pts = [
+            [round(float(a), 2), round(float(b), 2), round(float(c), 2), round(float(d), 4)]
+            for a, b, c, d in zip(t, np.atleast_1d(e), np.atleast_1d(n), arr[:, 3], strict=True)
+        ]
+        self.out.send(ch.Trajectory(pts))
+
+    def _telemetry(self, t: float, info: CycleInfo, nav: Navigator) -> dict:
+        msg: dict[str, Any] = {
+            "type": "telemetry",
+            "t": round(t, 2),
+            "target_index": nav.index,
+            "command": {
+                "linear": round(nav.cmd.linear, 3),
+                "angular": round(nav.cmd.angular, 3),
+                "reason": nav.cmd.reason,
+            },
+            "frame_age_s": round(max(0.0, nav.rover_now() - info.frame.timestamp), 3),
+            "cycle_ms": round(nav._cycle_ms[-1], 1) if nav._cycle_ms else None,
+            "reports_dropped": self.out.dropped,
+        }
+        d = nav.target_distance()
+        msg["distance_to_go_m"] = None if d is None else round(d, 2)
+        p = info.pose
+        loc_frame = nav.loc.frame
+        if p is not None and loc_frame is not None:
+            e, n = self.mission_enu(loc_frame, p.east_m, p.north_m)
+            msg.update(
+                east_m=round(float(e), 2),
+                north_m=round(float(n), 2),
+                yaw_rad=round(p.yaw_rad, 4),
+                heading_deg=round((90.0 - math.degrees(p.yaw_rad)) % 360.0, 1),
+                speed_mps=round(p.speed_mps, 2),
+                position_sigma_m=round(p.position_sigma_m, 2),
+            )
+        tel = nav.last_telemetry
+        if tel is not None:
+            msg.update(battery=tel.battery, signal_level=tel.signal_level, orientation_deg=tel.orientation_deg)
+            if tel.has_fix:
+                ge, gn = LocalFrame(*self.spec.frame_origin).to_enu(tel.latitude, tel.longitude)
+                msg["gps"] = {
+                    "lat": tel.latitude,
+                    "lon": tel.longitude,
+                    "east_m": round(float(ge), 2),
+                    "north_m": round(float(gn), 2),
+                    "sigma_m": nav.cfg.localization.gps_sigma_m,
+                    "signal": tel.gps_signal,
+                }
+            else:
+                msg["gps"] = None
+        return _plain_dict(msg)
+
+
+def _plain(o: Any) -> Any:
+    if isinstance(o, np.generic):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    if isinstance(o, dict):
+        return {str(k): _plain(v) for k, v in o.items()}
+    if isinstance(o, list | tuple):
+        return [_plain(v) for v in o]
+    if o is None or isinstance(o, str | int | float | bool):
+        return o
+    return str(o)
+
+
+def _plain_dict(d: dict) -> dict:
+    """JSON-ready data (numpy scalars and arrays become numbers and lists) before it crosses the pipe."""
+    return _plain(d)
+
+
+def worker_main(spec: WorkerSpec, cmds: Connection, reports: Connection) -> None:
+    """Process entry point (spawned by the server's run supervisor)."""
+    logging.basicConfig(level=logging.INFO, format=f"%(asctime)s %(levelname)s run-worker[{spec.run_id}]: %(message)s")
+    logging.getLogger("httpx").setLevel(logging.WARNING)
+    os.umask(0o077)  # recordings are the operator's, not every local user's
+    try:
+        asyncio.run(RunWorker(spec, cmds, reports).main())
+    except BaseException as exc:  # the worker itself failed: the rover must still stop
+        log.exception("run %s worker failed", spec.run_id)
+        stop_url(spec.rover_url)
+        with contextlib.suppress(Exception):
+            reports.send(ch.Finished("failed", f"run worker error: {type(exc).__name__}: {exc}", False, 0.0, None))
