@@ -3,8 +3,8 @@ interrupted run is marked ``interrupted`` and the rover was sent a stop; nothing
 
 Real processes: a standalone ``genie sim`` (it outlives the server, as a real rover does), and ``genie serve``
 driving it as rover ``real``, killed with SIGKILL in the middle of a run and started again on the same data
-folder. The simulator's watchdog is switched off, so after the kill the rover keeps its last command until
-something sends it a stop: only the restarted server's stop can bring it to rest.
+folder. The simulator's watchdog is switched off, so after the kill only mission control can stop the rover:
+the run's worker process does (the server's end of its pipe closed), and the restarted server sends one more.
 """
 
 from __future__ import annotations
@@ -82,16 +82,21 @@ def test_kill9_mid_run_then_restart_keeps_everything(tmp_path, record_property):
 
         wait_for(lambda: _state(sim)["command"]["linear"] > 0.1, 30, "a drive command just before the kill")
         srv.kill9()
-        time.sleep(0.5)  # requests in flight land (or not) now; nothing sends commands after this
-        after_kill = _state(sim)
-        record_property("command_after_kill", after_kill["command"])
-        record_property("speed_after_kill", after_kill["speed_mps"])
-        # with the watchdog off, the dead server's last drive command stays in force
-        assert after_kill["command"]["linear"] != 0.0, after_kill["command"]
+        # the run's worker process outlives the server for a moment: its end of the pipe closes, it cancels
+        # the navigator and the rover gets a stop from it, watchdog or not
+        st = wait_for(
+            lambda: (s := _state(sim))["command"]["linear"] == 0.0 and s["speed_mps"] < 0.02 and s,
+            10,
+            "the orphaned run worker to stop the rover",
+        )
+        record_property("command_after_kill", st["command"])
+        assert st["command"]["angular"] == 0.0
+        time.sleep(1.5)  # the worker has exited: nothing sends commands any more
+        received = _state(sim)["counters"]["commands_received"]
         time.sleep(1.0)
         st = _state(sim)
-        assert st["command"] == after_kill["command"], "something but the dead server changed the command"
-        received = st["counters"]["commands_received"]
+        assert st["counters"]["commands_received"] == received, "something still drives the rover after the kill"
+        assert st["command"]["linear"] == 0.0
 
         integrity, fk = _check_db(data_dir / "genie.db")  # the crashed files, before the restart recovers them
         assert integrity == [("ok",)]
