@@ -8,7 +8,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.conftest import REPO
+from tests.server.procs import REPO
 from tests.server.conftest import LiveServer, short_mission_yaml
 
 EXAMPLES = REPO / "missions" / "examples"
