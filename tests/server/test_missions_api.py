@@ -8,8 +8,8 @@ from pathlib import Path
 
 import pytest
 
-from tests.server.procs import REPO
 from tests.server.conftest import LiveServer, short_mission_yaml
+from tests.server.procs import REPO
 
 EXAMPLES = REPO / "missions" / "examples"
 #: file → (format, checkpoints); counted from the files, so a reader that drops a point fails here
