@@ -8,6 +8,7 @@ or ``--rover-url``, a real Earth Rovers SDK as well. Settings come from ``GENIE_
 from __future__ import annotations
 
 import argparse
+import contextlib
 import os
 
 
@@ -51,5 +52,22 @@ def run(args: argparse.Namespace) -> int:
     print(f"genie serve: API docs http://{shown}:{args.port}/api/docs  (token: {token})", flush=True)
     if args.open:
         threading.Timer(2.0, lambda: webbrowser.open(url)).start()
-    uvicorn.run(app, host=args.host, port=args.port, log_level="info", ws_ping_interval=20, ws_ping_timeout=20)
+    from backend.http_protocol import server_config
+
+    _raise_fd_limit()
+    config = server_config(
+        app, settings, args.host, args.port, log_level="info", ws_ping_interval=20, ws_ping_timeout=20
+    )
+    uvicorn.Server(config).run()
     return 0
+
+
+def _raise_fd_limit() -> None:
+    """Open files up to the hard limit: a low soft limit turns a burst of sockets into refused e-stops."""
+    import resource
+
+    soft, hard = resource.getrlimit(resource.RLIMIT_NOFILE)
+    target = hard if hard != resource.RLIM_INFINITY else max(soft, 65536)
+    if soft < target:
+        with contextlib.suppress(ValueError, OSError):
+            resource.setrlimit(resource.RLIMIT_NOFILE, (target, hard))

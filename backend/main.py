@@ -22,6 +22,7 @@ from sqlmodel import Session, select
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
 from backend.db import make_engine, upgrade
+from backend.middleware import RequestGuard
 from backend.models import Mission
 from backend.routes import interventions, live, missions, rovers, runs, system
 from backend.services.missions import UploadError, parse_upload, to_row
@@ -84,6 +85,7 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
             await asyncio.to_thread(manager.shutdown)
             engine.dispose()
 
+    body_limit = settings.max_upload_bytes + 64 * 1024  # the largest upload plus its multipart framing
     app = FastAPI(
         title="GeNIE Mission Control",
         version=VERSION,
@@ -92,6 +94,7 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
         docs_url="/api/docs",
         redoc_url=None,
         openapi_url="/api/openapi.json",
+        max_body_size=body_limit,
     )
     app.state.settings = settings
     app.state.engine = engine
@@ -105,17 +108,15 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
             allow_headers=["Authorization", "Content-Type"],
         )
 
-    @app.middleware("http")
-    async def _limit_body(request: Request, call_next):  # type: ignore[no-untyped-def]
-        """Refuse an oversized body before it is read (the upload route checks the exact size again)."""
-        length = request.headers.get("content-length")
-        limit = settings.max_upload_bytes + 64 * 1024  # multipart framing
-        if length is not None and (not length.isdigit() or int(length) > limit):
-            what = (
-                "not a number" if not length.isdigit() else f"{int(length)} bytes (at most {settings.max_upload_bytes})"
-            )
-            return JSONResponse({"detail": f"request body too large: {what}"}, status_code=413)
-        return await call_next(request)
+    # a declared size or a missing token is refused before the body is read; a chunked body is counted as
+    # it arrives (max_body_size above) and refused once past the limit
+    app.add_middleware(
+        RequestGuard,
+        token=app.state.token,
+        max_body_bytes=body_limit,
+        read_rate_per_s=settings.read_rate_per_s,
+        read_burst=settings.read_burst,
+    )
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -127,7 +128,10 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
 
     @app.exception_handler(StarletteHTTPException)
     async def _http(_request: Request, exc: StarletteHTTPException) -> JSONResponse:
-        return JSONResponse({"detail": exc.detail}, status_code=exc.status_code, headers=getattr(exc, "headers", None))
+        detail = exc.detail
+        if exc.status_code == 413 and detail == "Content Too Large":  # a chunked body counted past the limit
+            detail = f"request body too large: more than {body_limit} bytes"
+        return JSONResponse({"detail": detail}, status_code=exc.status_code, headers=getattr(exc, "headers", None))
 
     @app.exception_handler(OverflowError)
     @app.exception_handler(DataError)

@@ -39,6 +39,11 @@ class Settings(BaseSettings):
     rerun_web_port: int = 9090
     rerun_grpc_port: int = 9876
     host_for_links: str | None = None  #: host name put into viewer links (default: the request's host)
+    read_rate_per_s: float = Field(100.0, gt=0)  #: public reads per second per client address (token: no limit)
+    read_burst: int = Field(200, ge=1)
+    header_timeout_s: float = Field(10.0, gt=0)  #: a connection must send its request headers within this
+    max_connections_per_client: int = Field(64, ge=1)  #: open connections per client address
+    max_connections: int = Field(512, ge=8)  #: all connections and requests at once (then 503)
 
     @field_validator("cors_origins", mode="before")
     @classmethod
@@ -73,10 +78,14 @@ class Settings(BaseSettings):
         path = self.data_dir / "token"
         if path.is_file() and path.read_text().strip():
             return path.read_text().strip()
+        import os
+
         self.data_dir.mkdir(parents=True, exist_ok=True)
         tok = secrets.token_urlsafe(18)
-        path.write_text(tok + "\n")
-        path.chmod(0o600)
+        # created owner-only: never world-readable, not even for the moment before a chmod
+        fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o600)
+        with os.fdopen(fd, "w") as f:
+            f.write(tok + "\n")
         return tok
 
     def demo_mission_path(self) -> Path | None:

@@ -3,13 +3,16 @@
 from __future__ import annotations
 
 from fastapi import APIRouter, HTTPException, Request, Response, UploadFile, status
-from sqlmodel import select
+from sqlmodel import Session, select
+from starlette.concurrency import run_in_threadpool
 
 from backend.deps import Read, SessionDep, SettingsDep, Write
 from backend.models import ACTIVE_STATUSES, Mission, Run, utcnow
 from backend.schemas import Message, MissionOut
-from backend.services.missions import UploadError, parse_upload, to_row
+from backend.services.missions import UploadError, to_row
+from backend.services.parse_sandbox import parse_isolated
 from backend.views import mission_out
+from missions import Mission as MissionSpec
 
 router = APIRouter(prefix="/api/missions", tags=["missions"])
 
@@ -18,6 +21,7 @@ _ERRORS = {
     403: {"model": Message, "description": "wrong token"},
     413: {"model": Message, "description": "file too large"},
     422: {"model": Message, "description": "invalid mission file (the message names file, line and problem)"},
+    429: {"model": Message, "description": "too many uploads are being read at once"},
 }
 
 
@@ -33,10 +37,16 @@ async def upload_mission(request: Request, file: UploadFile, s: SessionDep, sett
     """Upload a mission file (multipart field ``file``): SDK checkpoints JSON, GPX, QGroundControl ``.plan``,
     CSV (``lat,lon[,name]``) or the native YAML. Nothing is stored unless the whole file is valid."""
     raw = await _read_limited(file, settings.max_upload_bytes)
+    # read in a child process with time and memory limits, stored from a worker thread: neither the parse
+    # nor the database write ever runs on the event loop the e-stop and the live streams use
     try:
-        mission, name, fmt = parse_upload(file.filename, raw, settings.max_upload_bytes)
+        mission, name, fmt = await run_in_threadpool(parse_isolated, file.filename, raw, settings.max_upload_bytes)
     except UploadError as exc:
         raise HTTPException(exc.status, str(exc)) from None
+    return await run_in_threadpool(_store, s, mission, name, fmt, raw)
+
+
+def _store(s: Session, mission: MissionSpec, name: str, fmt: str, raw: bytes) -> MissionOut:
     row = to_row(mission, name, fmt, raw)
     s.add(row)
     s.commit()

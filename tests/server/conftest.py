@@ -18,6 +18,7 @@ import httpx
 import pytest
 import uvicorn
 
+from backend.http_protocol import server_config
 from backend.main import create_app
 from backend.settings import Settings
 
@@ -178,7 +179,7 @@ def serve(settings: Settings, start_simulator: bool = True, send_buffer: int | N
     kernel buffer megabytes for a client that reads nothing; a network-sized buffer makes a slow client
     back up into the server within a second or two, as it would across a real link."""
     app = create_app(settings, start_simulator=start_simulator)
-    config = uvicorn.Config(app, host="127.0.0.1", port=0, log_level="warning", lifespan="on", ws_ping_interval=None)
+    config = server_config(app, settings, "127.0.0.1", 0, log_level="warning", lifespan="on", ws_ping_interval=None)
     server = uvicorn.Server(config)
     sock = socket.socket(socket.AF_INET, socket.SOCK_STREAM)
     sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
