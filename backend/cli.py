@@ -9,7 +9,11 @@ from __future__ import annotations
 
 import argparse
 import contextlib
+import logging
 import os
+import re
+import signal
+import sys
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -22,7 +26,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    import logging
     import threading
     import webbrowser
 
@@ -37,8 +40,11 @@ def run(args: argparse.Namespace) -> int:
         os.environ["GENIE_ROVER_URL"] = args.rover_url
     if args.no_rerun:
         os.environ["GENIE_RERUN"] = "false"
+    os.umask(0o077)  # the database, its WAL, recordings and the token: the operator's files only
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     logging.getLogger("httpx").setLevel(logging.WARNING)  # the control loop's 10 Hz requests
+    for name in ("uvicorn.access", "uvicorn.error"):
+        logging.getLogger(name).addFilter(RedactToken())
     settings = Settings()
     app = create_app(settings)
     token = app.state.token
@@ -48,13 +54,19 @@ def run(args: argparse.Namespace) -> int:
     print(
         f"genie serve: rover: built-in simulator{' + ' + settings.rover_url if settings.rover_url else ''}", flush=True
     )
-    print(f"genie serve: open {url}", flush=True)
-    print(f"genie serve: API docs http://{shown}:{args.port}/api/docs  (token: {token})", flush=True)
+    if sys.stdout.isatty():  # a person at a terminal gets the link to click; a log file never gets the token
+        print(f"genie serve: open {url}", flush=True)
+    else:
+        where = "GENIE_TOKEN" if settings.token else str(settings.data_dir / "token")
+        print(f"genie serve: open http://{shown}:{args.port}/#token=<the token in {where}>", flush=True)
+    print(f"genie serve: API docs http://{shown}:{args.port}/api/docs", flush=True)
     if args.open:
         threading.Timer(2.0, lambda: webbrowser.open(url)).start()
     from backend.http_protocol import server_config
 
     _raise_fd_limit()
+    # SIGHUP (the terminal closed) ends the server as SIGTERM does: every run stops its rover first
+    signal.signal(signal.SIGHUP, lambda *_: os.kill(os.getpid(), signal.SIGTERM))
     config = server_config(
         app, settings, args.host, args.port, log_level="info", ws_ping_interval=20, ws_ping_timeout=20
     )
@@ -71,3 +83,16 @@ def _raise_fd_limit() -> None:
     if soft < target:
         with contextlib.suppress(ValueError, OSError):
             resource.setrlimit(resource.RLIMIT_NOFILE, (target, hard))
+
+
+class RedactToken(logging.Filter):
+    """``token=…`` in a logged URL (a tool's WebSocket ``?token=``) becomes ``token=***``."""
+
+    pattern = re.compile(r"(token=)[^&\s\"']+")
+
+    def filter(self, record: logging.LogRecord) -> bool:
+        if record.args:
+            record.args = tuple(self.pattern.sub(r"\1***", a) if isinstance(a, str) else a for a in record.args)
+        if isinstance(record.msg, str):
+            record.msg = self.pattern.sub(r"\1***", record.msg)
+        return True

@@ -52,10 +52,36 @@ def require_read(request: Request, creds: Annotated[HTTPAuthorizationCredentials
     require_token(request, creds)
 
 
+WS_PROTOCOL = "genie"
+WS_TOKEN_PREFIX = "genie.token."
+
+
+def websocket_subprotocol(ws: WebSocket) -> str | None:
+    """The subprotocol to accept with: ``genie`` when the client offered it (browsers insist on an echo)."""
+    return WS_PROTOCOL if WS_PROTOCOL in ws.scope.get("subprotocols", []) else None
+
+
+def websocket_origin_ok(ws: WebSocket) -> bool:
+    """A browser page of another site must not open our sockets (its page would act with this user's token):
+    the Origin, when sent, must be this server or one of GENIE_CORS_ORIGINS. Non-browser clients send none."""
+    origin = ws.headers.get("origin")
+    if not origin:
+        return True
+    host = ws.headers.get("host", "")
+    if origin.split("://", 1)[-1].rstrip("/") == host:
+        return True
+    return origin.rstrip("/") in ws.app.state.settings.cors_origins
+
+
 def websocket_allowed(ws: WebSocket, write: bool) -> bool:
+    """The token as a ``genie.token.<token>`` subprotocol (the page), a bearer header or ``?token=`` (tools)."""
     if not write and ws.app.state.settings.public_read:
         return True
-    given = ws.query_params.get("token")
+    given = next(
+        (p[len(WS_TOKEN_PREFIX) :] for p in ws.scope.get("subprotocols", []) if p.startswith(WS_TOKEN_PREFIX)), None
+    )
+    if given is None:
+        given = ws.query_params.get("token")
     if given is None:
         auth = ws.headers.get("authorization", "")
         given = auth[7:] if auth.lower().startswith("bearer ") else None

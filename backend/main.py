@@ -11,17 +11,19 @@ import asyncio
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
+from pathlib import Path
 
 from fastapi import FastAPI, HTTPException, Request
 from fastapi.exceptions import RequestValidationError
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.responses import FileResponse, JSONResponse
+from fastapi.openapi.docs import get_swagger_ui_html
+from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
-from sqlalchemy.exc import DataError
+from sqlalchemy.exc import DataError, OperationalError
 from sqlmodel import Session, select
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from backend.db import make_engine, upgrade
+from backend.db import check_not_replaced, make_engine, note_database, upgrade
 from backend.middleware import RequestGuard
 from backend.models import Mission
 from backend.routes import interventions, live, missions, rovers, runs, system
@@ -53,14 +55,25 @@ def _load_demo(engine, settings: Settings) -> None:  # type: ignore[no-untyped-d
         s.commit()
 
 
+def _swagger_ui_files() -> Path | None:
+    try:
+        import swagger_ui
+    except ImportError:
+        return None
+    d = Path(swagger_ui.__file__).resolve().parent / "static"
+    return d if (d / "swagger-ui-bundle.js").is_file() else None
+
+
 def create_app(settings: Settings | None = None, *, start_simulator: bool = True) -> FastAPI:
     settings = settings or Settings()
     settings.data_dir.mkdir(parents=True, exist_ok=True)
+    check_not_replaced(settings.db_url, settings.data_dir)
     engine = make_engine(settings.db_url)
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
         await asyncio.to_thread(upgrade, engine)
+        note_database(settings.db_url, settings.data_dir)
         interrupted = await asyncio.to_thread(mark_interrupted, engine, stop_url)
         if interrupted:
             log.warning("runs %s were active when the server stopped: marked interrupted", interrupted)
@@ -91,7 +104,7 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
         version=VERSION,
         description="Missions, runs, interventions and ERC scores for GeNIE rovers; live streams and Rerun recordings.",
         lifespan=lifespan,
-        docs_url="/api/docs",
+        docs_url=None,  # served below from local files
         redoc_url=None,
         openapi_url="/api/openapi.json",
         max_body_size=body_limit,
@@ -133,6 +146,11 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
             detail = f"request body too large: more than {body_limit} bytes"
         return JSONResponse({"detail": detail}, status_code=exc.status_code, headers=getattr(exc, "headers", None))
 
+    @app.exception_handler(OperationalError)
+    async def _db_down(_request: Request, exc: OperationalError) -> JSONResponse:
+        reason = str(getattr(exc, "orig", exc)).splitlines()[0][:200]
+        return JSONResponse({"detail": f"database unavailable: {reason}"}, status_code=503)
+
     @app.exception_handler(OverflowError)
     @app.exception_handler(DataError)
     async def _out_of_range(_request: Request, _exc: Exception) -> JSONResponse:
@@ -141,6 +159,24 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
 
     for r in (system, missions, runs, interventions, rovers, live):
         app.include_router(r.router)
+
+    docs_assets = _swagger_ui_files()
+    if docs_assets is not None:
+        app.mount("/api/docs-assets", StaticFiles(directory=docs_assets), name="docs-assets")
+
+    @app.get("/api/docs", include_in_schema=False)
+    def api_docs() -> HTMLResponse:
+        """Swagger UI from this machine's files: the page works offline and loads nothing from a CDN on the
+        origin where the dashboard keeps its token."""
+        if docs_assets is None:
+            raise HTTPException(404, "API docs need the swagger-ui-py package; the schema is at /api/openapi.json")
+        return get_swagger_ui_html(
+            openapi_url="/api/openapi.json",
+            title="GeNIE Mission Control API",
+            swagger_js_url="/api/docs-assets/swagger-ui-bundle.js",
+            swagger_css_url="/api/docs-assets/swagger-ui.css",
+            swagger_favicon_url="/api/docs-assets/favicon-32x32.png",
+        )
 
     if (FRONTEND / "index.html").is_file():
         app.mount("/static", StaticFiles(directory=FRONTEND), name="static")

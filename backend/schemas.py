@@ -76,11 +76,12 @@ class ScoreOut(BaseModel):
 class RunCreate(BaseModel):
     model_config = ConfigDict(
         extra="forbid",
+        strict=True,
         json_schema_extra={
             "examples": [{"mission_id": 1, "rover": "sim", "strategy": "fusion", "control": "continuous"}]
         },
     )
-    mission_id: int = Field(ge=1)
+    mission_id: int = Field(ge=1, lt=2**63)
     rover: str = Field("sim", max_length=32)
     strategy: Literal["fusion", "no_fusion", "kmeans_only", "euclidean"] = "fusion"
     control: Literal["continuous", "stop-and-go"] = "continuous"
@@ -144,7 +145,10 @@ class InterventionOut(_Out):
 
 
 class Teleop(BaseModel):
-    model_config = ConfigDict(extra="forbid", json_schema_extra={"examples": [{"linear": 0.5, "angular": 0.0}]})
+    # strict: ``true`` is not 1.0, ``"0.5"`` is not a number
+    model_config = ConfigDict(
+        extra="forbid", strict=True, json_schema_extra={"examples": [{"linear": 0.5, "angular": 0.0}]}
+    )
     linear: float = Field(ge=-1, le=1, allow_inf_nan=False)
     angular: float = Field(ge=-1, le=1, allow_inf_nan=False)
 

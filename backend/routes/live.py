@@ -10,12 +10,14 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from sqlmodel import Session
 from starlette.concurrency import run_in_threadpool
 
-from backend.deps import websocket_allowed
+from backend.deps import websocket_allowed, websocket_origin_ok, websocket_subprotocol
 from backend.models import Mission, Run
 from backend.services.run_manager import RunStateError
 from backend.views import mission_out, run_out
 
 router = APIRouter(tags=["live"])
+MAX_ID = 2**63  #: ids are the database's signed 64-bit integers
+MAX_CONTROL_MESSAGE = 1024  #: a teleop or e-stop message is a few dozen characters
 
 
 def _hello(ws: WebSocket, run_id: int) -> dict | None:
@@ -35,9 +37,15 @@ def _hello(ws: WebSocket, run_id: int) -> dict | None:
 async def live(ws: WebSocket, run_id: int) -> None:
     """Telemetry, plans, events, state and score as JSON; camera (kind 1) and BEV (kind 2) JPEGs as binary
     messages whose first byte is the kind. Only the newest frame of each kind waits for a slow client."""
-    await ws.accept()  # accept first, so the client sees why it is closed (4401 / 4404)
+    await ws.accept(subprotocol=websocket_subprotocol(ws))  # first, so the client sees why it is closed
+    if not websocket_origin_ok(ws):
+        await ws.close(code=4403, reason="origin not allowed")
+        return
     if not websocket_allowed(ws, write=False):
         await ws.close(code=4401, reason="token required")
+        return
+    if not 1 <= run_id < MAX_ID:
+        await ws.close(code=4404, reason=f"run {run_id} not found")
         return
     hello = await run_in_threadpool(_hello, ws, run_id)
     if hello is None:
@@ -74,7 +82,10 @@ async def live(ws: WebSocket, run_id: int) -> None:
 @router.websocket("/api/runs/{run_id}/control")
 async def control(ws: WebSocket, run_id: int) -> None:
     """Operator socket: ``{"linear", "angular"}`` teleop (during an intervention) or ``{"estop": true}``."""
-    await ws.accept()
+    await ws.accept(subprotocol=websocket_subprotocol(ws))
+    if not websocket_origin_ok(ws):
+        await ws.close(code=4403, reason="origin not allowed")
+        return
     if not websocket_allowed(ws, write=True):
         await ws.close(code=4401, reason="token required")
         return
@@ -83,10 +94,12 @@ async def control(ws: WebSocket, run_id: int) -> None:
         while True:
             raw = await ws.receive_text()
             try:
+                if len(raw) > MAX_CONTROL_MESSAGE:
+                    raise ValueError(f"message too long: {len(raw)} characters (at most {MAX_CONTROL_MESSAGE})")
                 msg = json.loads(raw)
                 if not isinstance(msg, dict):
                     raise ValueError("a JSON object is expected")
-                if msg.get("estop"):
+                if msg.get("estop") is True:
                     sup = manager.get(run_id)
                     rover = sup.rover.id if sup is not None else None
                     if rover is None:
@@ -102,6 +115,8 @@ async def control(ws: WebSocket, run_id: int) -> None:
                     raise ValueError(f"run {run_id} is not active")
                 sup.set_teleop(float(lin), float(ang))
                 await ws.send_text(json.dumps({"ok": True}))
+            except RecursionError:
+                await ws.send_text(json.dumps({"error": "JSON nested too deeply"}))
             except (ValueError, RunStateError) as exc:
                 await ws.send_text(json.dumps({"error": str(exc)}))
     except WebSocketDisconnect:

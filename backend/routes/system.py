@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Request
 
+from backend.db import sqlite_path
 from backend.deps import Read, SettingsDep, Write
 from backend.schemas import CONTROLS, PERCEPTIONS, STRATEGIES
 from missions import FORMATS
@@ -13,8 +14,25 @@ router = APIRouter(prefix="/api", tags=["system"])
 
 @router.get("/health")
 def health(request: Request) -> dict:
+    """``status`` is ``ok`` or ``degraded``; ``problems`` says why (e.g. ``database: ...``): the page's top bar
+    shows them. Runs go on while the database is degraded; their writes wait and are retried."""
     st = request.app.state
-    return {"status": "ok", "version": st.version, "database": st.engine.dialect.name, "rovers": len(st.manager.rovers)}
+    manager = st.manager
+    problems = []
+    path = sqlite_path(st.settings.db_url)
+    if path is not None and not path.exists():
+        problems.append(f"database: the file {path} is missing (deleted while the server ran); restore it")
+    writer = manager.writer
+    if writer.degraded is not None:
+        problems.append(f"database: writes failing ({writer.degraded}); {writer.backlog} waiting, retried")
+    return {
+        "status": "degraded" if problems else "ok",
+        "problems": problems,
+        "version": st.version,
+        "database": st.engine.dialect.name,
+        "rovers": len(manager.rovers),
+        "active_runs": sorted(manager.active),
+    }
 
 
 @router.get("/config", dependencies=[Read])

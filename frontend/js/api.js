@@ -2,7 +2,7 @@
 //
 // The server prints http://host:port/#token=XYZ. On load the token is read from the URL fragment,
 // kept in localStorage and removed from the address bar. It goes out as `Authorization: Bearer` on
-// requests and as `?token=` on websockets.
+// requests and as a WebSocket subprotocol (`genie.token.<token>`) on websockets.
 
 const TOKEN_KEY = "genie.token";
 const listeners = new Set();
@@ -172,8 +172,13 @@ export async function checkAuth() {
 
 export function wsUrl(path) {
   const proto = window.location.protocol === "https:" ? "wss:" : "ws:";
-  const q = auth.token ? `${path.includes("?") ? "&" : "?"}token=${encodeURIComponent(auth.token)}` : "";
-  return `${proto}//${window.location.host}${path}${q}`;
+  return `${proto}//${window.location.host}${path}`;
+}
+
+/** WebSocket subprotocols: "genie", plus the token as "genie.token.<token>" — a header, so it never
+ * appears in a URL or an access log. */
+export function wsProtocols() {
+  return auth.token ? ["genie", `genie.token.${auth.token}`] : ["genie"];
 }
 
 let configCache = null;

@@ -159,9 +159,17 @@ async function pollHealth() {
   const pill = $("#server-state");
   try {
     const h = await get("/api/health");
+    const degraded = h.status === "degraded";
     pill.textContent = `server ${h.status || "ok"}${h.database ? ` · ${h.database}` : ""}`;
-    pill.className = "pill ok";
-    pill.dataset.state = "up";
+    pill.className = degraded ? "pill warn" : "pill ok";
+    pill.dataset.state = degraded ? "degraded" : "up";
+    pill.title = (h.problems || []).join("\n");
+    if (degraded) {
+      setBanner("health", `Degraded — ${(h.problems || []).join("; ")}. Runs go on; their records are written once it clears.`, "error");
+    } else if (state.degraded) {
+      setBanner("health", "Database writable again.", "ok", 3000);
+    }
+    state.degraded = degraded;
     if (state.serverUp === false) {
       setBanner("server", "Server reachable again.", "ok", 3000);
       await loadConfig(true);

@@ -1,14 +1,14 @@
 // A websocket that reconnects by itself (backoff 0.5 s → 5 s) and reports its state, for
 // WS /api/runs/{id}/live (JSON messages + binary frames: first byte = kind) and /control.
 
-import { wsUrl } from "./api.js";
+import { wsProtocols, wsUrl } from "./api.js";
 
 export const FRAME_CAMERA = 1;
 export const FRAME_BEV = 2;
 
 export class ReconnectingSocket {
   /**
-   * @param {string} path  e.g. "/api/runs/3/live" (the token is added as ?token=)
+   * @param {string} path  e.g. "/api/runs/3/live" (the token goes as a subprotocol)
    * @param {object} h  {onJson(msg), onBinary(kind, blob), onState(state, info), shouldReconnect()}
    */
   constructor(path, h = {}) {
@@ -38,7 +38,7 @@ export class ReconnectingSocket {
     clearTimeout(this.timer);
     let ws;
     try {
-      ws = new WebSocket(wsUrl(this.path));
+      ws = new WebSocket(wsUrl(this.path), wsProtocols());
     } catch (err) {
       this._scheduleReconnect(String(err));
       return;
