@@ -4,6 +4,10 @@
 With no --rover-url the built-in simulator is started with the mission's scenario (lock-step clock by
 default: repeatable and as fast as this machine computes). Writes a run record (JSON) and a Rerun
 recording (.rrd) under --out.
+
+SIGINT, SIGTERM and SIGHUP end the run in a stop: the navigator leaves through its stop, one more stop
+goes out on a fresh connection and is checked, the record is written, and the exit status is 128 + the
+signal's number (130 for Ctrl-C), as a shell reports a process killed by it.
 """
 
 from __future__ import annotations
@@ -65,6 +69,7 @@ def _run(args: argparse.Namespace, load_mission, MissionError) -> int:
     import os
 
     from genie.evaluation import RunOptions, run_mission
+    from genie.evaluation.signal_stop import STOP_SIGNALS
 
     try:
         mission = load_mission(args.mission)
@@ -109,8 +114,11 @@ def _run(args: argparse.Namespace, load_mission, MissionError) -> int:
             sys.stdout.write("\r" + line)
             sys.stdout.flush()
 
+    def notice(line: str) -> None:
+        print(f"\ngenie mission run: {line}", flush=True)
+
     try:
-        record = run_mission(mission, opts, progress)
+        record = run_mission(mission, opts, progress, stop_signals=STOP_SIGNALS, notice=notice)
     except (ValueError, RuntimeError) as exc:
         print(f"\ngenie mission run: {exc}")
         return 1
@@ -124,4 +132,12 @@ def _run(args: argparse.Namespace, load_mission, MissionError) -> int:
         print("  " + line)
     for name, path in record["files"].items():
         print(f"{name}: {path}")
+    sig = record.get("signal")
+    if sig is not None:
+        head = f"genie mission run: stopped by {sig['name']}; stop command"
+        if sig["stop_acknowledged"]:
+            print(f"{head} acknowledged by the rover ({sig['detail']})")
+        else:
+            print(f"{head} NOT acknowledged: {sig['detail']}")
+        return 128 + int(sig["number"])
     return 0 if res["status"] == "completed" else 3

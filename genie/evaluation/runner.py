@@ -13,7 +13,7 @@ import datetime as dt
 import json
 import math
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterable
 from dataclasses import asdict, dataclass, field, replace
 from pathlib import Path
 from typing import Any
@@ -22,6 +22,7 @@ import httpx
 import numpy as np
 
 from genie.control import ControlConfig
+from genie.evaluation.signal_stop import SignalStop, confirm_stop
 from genie.navigator import CycleInfo, Navigator, NavigatorConfig, Target
 from genie.planning import PlannerConfig
 from genie.robots import get_profile
@@ -104,9 +105,26 @@ def progress_line(info: CycleInfo, nav: Navigator) -> str:
 
 
 async def run_mission_async(
-    mission: Mission, opts: RunOptions, progress: Callable[[str], None] | None = None
+    mission: Mission,
+    opts: RunOptions,
+    progress: Callable[[str], None] | None = None,
+    stop_signals: Iterable[int] = (),
+    notice: Callable[[str], None] | None = None,
 ) -> dict[str, Any]:
-    """Run one mission; returns the run record (also written to ``opts.out_dir/run.json``)."""
+    """Run one mission; returns the run record (also written to ``opts.out_dir/run.json``).
+
+    ``stop_signals`` (e.g. :data:`~genie.evaluation.signal_stop.STOP_SIGNALS`) end the run in a stop
+    instead of killing the process with the rover still driving; the record's ``signal`` says which came
+    and whether a last stop on a fresh connection was accepted. Empty by default: a caller running many
+    missions (the suite) keeps Ctrl-C for ending all of them. ``notice`` gets one line per signal.
+    """
+    with SignalStop(stop_signals, notice) as stopper:
+        return await _run_mission(mission, opts, progress, stopper)
+
+
+async def _run_mission(
+    mission: Mission, opts: RunOptions, progress: Callable[[str], None] | None, stopper: SignalStop
+) -> dict[str, Any]:
     rules = load_rules(mission.rules)
     limit = opts.time_limit_s or mission.time_limit_s or rules.time_limit_s
     server = sim = None
@@ -162,8 +180,9 @@ async def run_mission_async(
     nav.on_event = recorder.event if recorder is not None else None
     wall0 = time.perf_counter()
     truth: dict[str, Any] | None = None
+    stop_check: dict[str, Any] | None = None
     try:
-        result = await nav.run()
+        result = await stopper.drive(nav)
         if sim is not None:
             if clock is not None:
                 await clock.sleep(0.5)  # let the final stop reach the simulated rover
@@ -173,6 +192,11 @@ async def run_mission_async(
             truth["final_speed_mps"] = st["speed_mps"]
             truth["final_command"] = st["command"]
             truth["watchdog_stops"] = st["watchdog_stops"]
+        if stopper.signum is not None:
+            # the navigator's own stop went through its client; one more on a fresh connection, checked,
+            # is what the operator is told about
+            ok, detail = await confirm_stop(url)
+            stop_check = {"name": stopper.name, "number": stopper.signum, "stop_acknowledged": ok, "detail": detail}
     finally:
         await rover.aclose()
         if clock is not None:
@@ -210,6 +234,7 @@ async def run_mission_async(
         "score": score.to_dict(),
         "score_lines": score.lines(),
         "sim_truth": truth,
+        "signal": stop_check,
         "wall_s": round(wall, 2),
         "files": {},
     }
@@ -237,5 +262,11 @@ def _is_dark(scenario) -> bool:
     return h < 6.5 or h > 20.0
 
 
-def run_mission(mission: Mission, opts: RunOptions, progress: Callable[[str], None] | None = None) -> dict[str, Any]:
-    return asyncio.run(run_mission_async(mission, opts, progress))
+def run_mission(
+    mission: Mission,
+    opts: RunOptions,
+    progress: Callable[[str], None] | None = None,
+    stop_signals: Iterable[int] = (),
+    notice: Callable[[str], None] | None = None,
+) -> dict[str, Any]:
+    return asyncio.run(run_mission_async(mission, opts, progress, stop_signals, notice))
