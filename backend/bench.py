@@ -87,6 +87,42 @@ def _ws_client(url: str, stop: Any, out: Any) -> None:
     out.put({"frames": frames, "messages": messages})
 
 
+def big_yaml(size: int = 1_040_000) -> bytes:
+    """A plain YAML mission just under 1 MiB: a long flat list of checkpoints (no aliases)."""
+    head = b"name: big\nrules: erc\ncheckpoints:\n"
+    row = b"  - {lat: 22.30000001, lon: 114.1700001}\n"
+    return head + row * ((size - len(head)) // len(row))
+
+
+def _upload_load(url: str, stop: Any, out: Any) -> None:
+    """Upload a 1 MiB YAML mission again and again (one at a time) until told to stop."""
+    import httpx
+
+    body, answers = big_yaml(), []
+    with httpx.Client(base_url=url, timeout=60, headers={"Authorization": f"Bearer {TOKEN}"}) as c:
+        while not stop.is_set():
+            t0 = time.perf_counter()
+            r = c.post("/api/missions", files={"file": ("big.yaml", body, "application/x-yaml")})
+            answers.append((r.status_code, (time.perf_counter() - t0) * 1e3))
+    out.put(answers)
+
+
+def _estops(url: str, run_id: int, n: int, gap_s: float, out: Any) -> None:
+    """``n`` e-stops, each followed by a resume: ``time.time()`` just before each e-stop request is sent."""
+    import httpx
+
+    sent = []
+    with httpx.Client(base_url=url, timeout=30, headers={"Authorization": f"Bearer {TOKEN}"}) as c:
+        for _ in range(n):
+            time.sleep(gap_s)
+            t = time.time()
+            r = c.post("/api/rovers/sim/estop")
+            sent.append((t, time.time(), r.status_code))
+            time.sleep(0.5)
+            c.post(f"/api/runs/{run_id}/resume")
+    out.put(sent)
+
+
 # -- statistics ------------------------------------------------------------------------------------------------
 
 
@@ -119,12 +155,15 @@ class _Server:
     def __init__(self, data_dir: Path) -> None:
         import uvicorn
 
+        from backend.http_protocol import server_config
         from backend.main import create_app
         from backend.settings import Settings
 
-        settings = Settings(data_dir=data_dir, token=TOKEN, rerun=False, sim_clock="realtime")
+        # public reads unthrottled: the load here is the full load eight clients can make, not what the
+        # per-client rate limit would let through
+        settings = Settings(data_dir=data_dir, token=TOKEN, rerun=False, sim_clock="realtime", read_rate_per_s=1e6)
         self.app = create_app(settings)
-        cfg = uvicorn.Config(self.app, host="127.0.0.1", port=0, log_level="warning", lifespan="on")
+        cfg: uvicorn.Config = server_config(self.app, settings, "127.0.0.1", 0, log_level="warning", lifespan="on")
         self.server = uvicorn.Server(cfg)
         self.thread = threading.Thread(target=self.server.run, daemon=True, name="genie-bench-server")
 
@@ -208,6 +247,8 @@ def run(
     requests: int | None = None,
     history: int = 50,
     quiet_s: float = 8.0,
+    estops: int = 30,
+    rate_window_s: float = 15.0,
 ) -> dict:
     """Run the benchmark, print a table, write ``bench_server.png`` into ``out_dir``; returns the figures."""
     import httpx
@@ -269,6 +310,8 @@ def run(
         time.sleep(quiet_s)
         result["api_during_run"] = _api_phase(ctx, srv.url, paths, clients, requests)
         time.sleep(2.0)
+        if estops:
+            result["estop"] = _estop_phase(ctx, srv, run_id, paths, clients, estops, rate_window_s)
         stop.set()
         got = q.get(timeout=60)
         ws.join(timeout=10)
@@ -307,6 +350,81 @@ def run(
     return result
 
 
+class _CommandLog:
+    """Every command the built-in simulator takes: ``(time.time(), linear, angular)`` (wraps its ``control``)."""
+
+    def __init__(self, sim: Any) -> None:
+        self.sim, self.orig, self.log = sim, sim.control, []
+
+        def control(body: Any) -> dict:
+            ans = self.orig(body)
+            cmd = body.get("command", {})
+            self.log.append((time.time(), float(cmd.get("linear", 0.0)), float(cmd.get("angular", 0.0))))
+            return ans
+
+        sim.control = control
+
+    def close(self) -> None:
+        self.sim.control = self.orig
+
+    def rate(self, t0: float, t1: float) -> float:
+        return sum(1 for t, _l, _a in self.log if t0 <= t < t1) / max(1e-9, t1 - t0)
+
+    def first_stop_after(self, t: float) -> float | None:
+        return next((u for u, lin, ang in self.log if u >= t and lin == 0.0 and ang == 0.0), None)
+
+
+def _estop_phase(ctx: Any, srv: _Server, run_id: int, paths: list[str], clients: int, n: int, window_s: float) -> dict:
+    """Command rate to the rover idle vs under load (8 polling clients + 1 MiB YAML uploads back to back),
+    then ``n`` e-stops under the same load: latency = e-stop request sent → the rover has taken a stop."""
+    sim = srv.app.state.manager.rovers["sim"]._sim
+    cmds = _CommandLog(sim)
+    try:
+        print(f"server bench: command rate {window_s:.0f} s idle, then under load; then {n} e-stops under load")
+        t0 = time.time()
+        time.sleep(window_s)
+        idle_rate = cmds.rate(t0, time.time())
+        stop, up_q, poll_q = ctx.Event(), ctx.Queue(), ctx.Queue()
+        up = ctx.Process(target=_upload_load, args=(srv.url, stop, up_q), daemon=True)
+        polls = ctx.Process(target=_api_load, args=(srv.url, paths, clients, 10**6, poll_q), daemon=True)
+        up.start()
+        polls.start()
+        time.sleep(2.0)
+        t1 = time.time()
+        time.sleep(window_s)
+        load_rate = cmds.rate(t1, time.time())
+        es_q = ctx.Queue()
+        es = ctx.Process(target=_estops, args=(srv.url, run_id, n, 1.0, es_q), daemon=True)
+        es.start()
+        sent = es_q.get(timeout=60 + n * 5)
+        es.join(timeout=10)
+        stop.set()
+        uploads = up_q.get(timeout=120)
+        up.join(timeout=30)
+        polls.kill()
+    finally:
+        cmds.close()
+    lat = []
+    for t_sent, _t_ans, _code in sent:
+        u = cmds.first_stop_after(t_sent)
+        if u is not None:
+            lat.append((u - t_sent) * 1e3)
+    return {
+        "command_rate_idle_per_s": round(idle_rate, 2),
+        "command_rate_under_load_per_s": round(load_rate, 2),
+        "command_rate_ratio": round(load_rate / idle_rate, 3) if idle_rate else None,
+        "estops": len(sent),
+        "estop_http_errors": sum(1 for s in sent if s[2] != 200),
+        "estop_to_stop": _summary(lat),
+        "estop_response": _summary([(b - a) * 1e3 for a, b, _c in sent]),
+        "uploads": {
+            "n": len(uploads),
+            "statuses": sorted({c for c, _ms in uploads}),
+            "answer": _summary([ms for _c, ms in uploads]),
+        },
+    }
+
+
 def table(result: dict) -> str:
     from genie.bench.stats import table as fmt
 
@@ -334,6 +452,20 @@ def table(result: dict) -> str:
             if s.get("n"):
                 frows.append((name, w, str(s["n"]), f"{s['p50_ms']:.1f}", f"{s['p99_ms']:.1f}", str(f["superseded"])))
     out += "\n\n" + fmt(frows, ("frame → WebSocket", "window", "n", "p50 ms", "p99 ms", "superseded (all)"))
+    e = result.get("estop")
+    if e:
+        lat, up = e["estop_to_stop"], e["uploads"]
+        erows = [
+            ("commands/s to the rover, idle", f"{e['command_rate_idle_per_s']:.2f}"),
+            ("commands/s under load (8 pollers + 1 MiB uploads)", f"{e['command_rate_under_load_per_s']:.2f}"),
+            ("ratio load / idle", f"{e['command_rate_ratio']}"),
+            (
+                f"e-stop → stop at the rover, n={lat.get('n', 0)}",
+                f"p50 {lat.get('p50_ms')} ms, p99 {lat.get('p99_ms')} ms",
+            ),
+            (f"1 MiB uploads answered, n={up['n']}", f"p50 {up['answer'].get('p50_ms')} ms, statuses {up['statuses']}"),
+        ]
+        out += "\n\n" + fmt(erows, ("e-stop under load", "figure"))
     return out
 
 

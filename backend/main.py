@@ -27,6 +27,7 @@ from backend.db import check_not_replaced, make_engine, note_database, upgrade
 from backend.middleware import RequestGuard
 from backend.models import Mission
 from backend.routes import interventions, live, missions, rovers, runs, system
+from backend.services import parse_sandbox
 from backend.services.missions import UploadError, parse_upload, to_row
 from backend.services.rover_stop import stop_url
 from backend.services.rovers import RoverSlot, SdkRover, SimRover
@@ -90,6 +91,7 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
         manager = RunManager(engine, slots, settings.data_dir, viewer)
         manager.hub.bind(asyncio.get_running_loop())
         app.state.manager = manager
+        await asyncio.to_thread(parse_sandbox.warm)
         if start_simulator:
             asyncio.get_running_loop().run_in_executor(None, slots["sim"].start)  # type: ignore[attr-defined]
         try:

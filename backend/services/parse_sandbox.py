@@ -91,3 +91,14 @@ def _run(filename: str | None, raw: bytes, max_bytes: int, timeout_s: float, mem
     if answer[0] == "ok":
         return answer[1]
     raise UploadError(answer[1], answer[2])
+
+
+def _noop() -> None:
+    pass
+
+
+def warm() -> None:
+    """Start the fork server and wait until its readers are imported, so the first upload does not wait."""
+    p = _ctx.Process(target=_noop, daemon=True)
+    p.start()
+    p.join(30)

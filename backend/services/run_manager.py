@@ -113,11 +113,20 @@ class DbWriter:
                     break
 
 
+#: SQLite's words for a fault of the file or the disk, not of the statement ("no such table" is a bug)
+_SQLITE_TRANSIENT = ("readonly", "read-only", "locked", "disk i/o", "unable to open", "missing", "disk is full", "busy")
+
+
 def _transient(exc: Exception) -> bool:
     """An operational error that may pass (a read-only or missing file, a full disk, a lost server)."""
-    if isinstance(exc, OperationalError):
+    if getattr(exc, "connection_invalidated", False):
         return True
-    return bool(getattr(exc, "connection_invalidated", False))
+    if not isinstance(exc, OperationalError):
+        return False
+    text = str(getattr(exc, "orig", exc)).lower()
+    if "sqlite" in type(getattr(exc, "orig", exc)).__module__ or "no such" in text or "syntax" in text:
+        return any(w in text for w in _SQLITE_TRANSIENT)
+    return True
 
 
 @dataclass

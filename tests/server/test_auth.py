@@ -16,7 +16,7 @@ from tests.server.conftest import AUTH, TOKEN, LiveServer, serve, settings_for, 
 
 #: reads that stay open whatever GENIE_PUBLIC_READ says: the health check (load balancers poll it) and the
 #: dashboard page itself (it asks for the token)
-ALWAYS_OPEN = {"/api/health", "/"}
+ALWAYS_OPEN = {"/api/health", "/", "/api/docs"}  #: /api/docs: a static page (Swagger UI from local files)
 #: GET routes that check the token even with public reads (the page's token check)
 ALWAYS_TOKEN = {"/api/auth"}
 

@@ -34,7 +34,7 @@ def test_entry_point_and_choices_without_importing_backend():
 def test_small_server_bench(tmp_path):
     from backend import bench
 
-    r = bench.run(tmp_path, clients=2, requests=6, history=5, quiet_s=3.0)
+    r = bench.run(tmp_path, clients=2, requests=6, history=5, quiet_s=3.0, estops=4, rate_window_s=4.0)
     json.dumps(r)  # what genie bench writes
     for phase in ("api_idle", "api_during_run"):
         assert r[phase]["errors"] == 0
@@ -46,3 +46,7 @@ def test_small_server_bench(tmp_path):
     assert cam["received"] > 0 and cam["published"] >= cam["received"]
     assert 0 < cam["all"]["p50_ms"] < 5000
     assert (tmp_path / "bench_server.png").is_file()
+    e = r["estop"]  # every e-stop reached the rover as a stop, under uploads and polling, and the run drove
+    assert e["estops"] == 4 and e["estop_http_errors"] == 0 and e["estop_to_stop"]["n"] == 4
+    assert e["command_rate_idle_per_s"] > 0 and e["command_rate_under_load_per_s"] > 0
+    assert e["uploads"]["n"] >= 1 and all(400 <= c < 500 or c == 201 for c in e["uploads"]["statuses"])
