@@ -4,6 +4,11 @@ All readers share one validation path (:func:`_point`) so that every format reje
 same way — latitude/longitude out of range or not numbers, no checkpoints, duplicate ids, too many points,
 oversize files — with a :class:`~missions.model.MissionError` naming the file, the line (where the format
 has lines we can track: CSV, GPX, YAML, JSON syntax) or the field path (JSON), and the problem.
+
+Mission files arrive as uploads, so every reader also bounds what a small hostile file can cost: readers stop
+at the first checkpoint past :data:`~missions.model.MAX_CHECKPOINTS`, JSON and YAML nesting is capped at
+:data:`MAX_NESTING`, YAML anchors/aliases and GPX DTDs (the ways a few hundred bytes expand to gigabytes) are
+refused before anything is expanded, and a YAML file is capped at :data:`YAML_MAX_NODES` nodes.
 """
 
 from __future__ import annotations
@@ -12,18 +17,68 @@ import csv
 import io
 import json
 import math
+import re
 import xml.parsers.expat
+from itertools import accumulate
 from pathlib import Path
 from typing import Any
 
 import yaml
+from yaml.events import (
+    AliasEvent,
+    DocumentEndEvent,
+    DocumentStartEvent,
+    MappingEndEvent,
+    MappingStartEvent,
+    ScalarEvent,
+    SequenceEndEvent,
+    SequenceStartEvent,
+    StreamEndEvent,
+    StreamStartEvent,
+)
 
 from missions.model import MAX_CHECKPOINTS, MAX_FILE_BYTES, Mission, MissionCheckpoint, MissionError
 
 FORMATS = ("sdk-json", "gpx", "qgc-plan", "csv", "yaml")
 _EXT = {".json": "sdk-json", ".gpx": "gpx", ".plan": "qgc-plan", ".csv": "csv", ".yaml": "yaml", ".yml": "yaml"}
-#: MAVLink commands whose params 5/6 are a position the vehicle goes to (waypoint, loiters, land, takeoff)
-_QGC_POSITION_COMMANDS = {16, 17, 18, 19, 21, 22, 31}
+#: deepest JSON/YAML nesting accepted; a QGC plan needs 6 levels, the native YAML 3
+MAX_NESTING = 64
+#: most YAML nodes accepted: a valid mission has at most 500 checkpoints x 15 nodes (every checkpoint key
+#: used) + 17 ≈ 7,500, and the cap keeps a file of millions of tiny nodes to a fraction of a second
+YAML_MAX_NODES = 20_000
+#: MAVLink commands that send the vehicle to a place: the plan's checkpoints, in item order
+_QGC_WAYPOINTS = {16: "waypoint", 82: "spline waypoint"}
+#: names for the other commands plans usually hold, so the "no waypoints" error can say what it found
+_QGC_OTHER = {
+    17: "loiter",
+    18: "loiter turns",
+    19: "loiter time",
+    20: "return to launch",
+    21: "land",
+    22: "takeoff",
+    31: "loiter to altitude",
+    84: "VTOL takeoff",
+    85: "VTOL land",
+    93: "delay",
+    177: "DO_JUMP",
+    178: "DO_CHANGE_SPEED",
+    183: "DO_SET_SERVO",
+    206: "DO_SET_CAM_TRIGG_DIST",
+}
+#: MAV_FRAMEs whose params 5/6 are latitude/longitude (global, relative-altitude, terrain; float and int);
+#: the local frames hold metres, which read as degrees would put the checkpoint somewhere else on Earth
+_QGC_GLOBAL_FRAMES = {0, 3, 5, 6, 10, 11}
+#: the C parser (libyaml) where PyYAML was built with it: the same events, several times faster
+_YAML_LOADER: type = getattr(yaml, "CSafeLoader", yaml.SafeLoader)
+#: explicit tags a mission may use: the core scalars and collections; the rest (binary, timestamp, set,
+#: python/..., local tags) are never a mission value
+_YAML_TAGS = {f"tag:yaml.org,2002:{t}" for t in ("str", "int", "float", "bool", "null", "seq", "map")}
+#: the node each start event becomes
+_YAML_NODE_FOR = {
+    ScalarEvent: yaml.ScalarNode,
+    SequenceStartEvent: yaml.SequenceNode,
+    MappingStartEvent: yaml.MappingNode,
+}
 _NATIVE_KEYS = {"name", "description", "radius_m", "points", "rules", "time_limit_s", "scenario", "checkpoints"}
 _NATIVE_CP_KEYS = {"lat", "lon", "latitude", "longitude", "name", "id", "radius_m"}
 
@@ -33,19 +88,30 @@ _NATIVE_CP_KEYS = {"lat", "lon", "latitude", "longitude", "name", "id", "radius_
 # ----------------------------------------------------------------------------------------------
 
 
+def _show(value: Any, limit: int = 60) -> str:
+    """``repr()`` cut short: an error message quotes the bad value, not a megabyte of it."""
+    text = repr(value)
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def _too_many(source: str, line: int | None = None, fld: str | None = None) -> MissionError:
+    """Raised at the first checkpoint past the cap, so an oversize list costs no more to refuse than a full one."""
+    return MissionError(source, f"too many checkpoints (at most {MAX_CHECKPOINTS})", line, fld)
+
+
 def _number(source: str, value: Any, what: str, line: int | None, fld: str | None) -> float:
     if isinstance(value, bool) or value is None:
-        raise MissionError(source, f"{what} must be a number, got {value!r}", line, fld)
+        raise MissionError(source, f"{what} must be a number, got {_show(value)}", line, fld)
     if isinstance(value, str):
         try:
             value = float(value.strip())
         except ValueError:
-            raise MissionError(source, f"{what} must be a number, got {value!r}", line, fld) from None
+            raise MissionError(source, f"{what} must be a number, got {_show(value)}", line, fld) from None
     if not isinstance(value, int | float):
         raise MissionError(source, f"{what} must be a number, got {type(value).__name__}", line, fld)
     v = float(value)
     if not math.isfinite(v):
-        raise MissionError(source, f"{what} must be finite, got {value!r}", line, fld)
+        raise MissionError(source, f"{what} must be finite, got {_show(value)}", line, fld)
     return v
 
 
@@ -134,9 +200,34 @@ def parse_mission(text: str, fmt: str, source: str = "<text>") -> Mission:
 # ----------------------------------------------------------------------------------------------
 
 
+#: what _json_depth strips before counting brackets: escape pairs first (so an escaped quote cannot end a
+#: string early), then strings (brackets inside them are text), then everything but brackets and line ends
+_JSON_ESCAPE = re.compile(r"\\.", re.DOTALL)
+_JSON_STRING = re.compile(r'"[^"]*"')
+_JSON_NOT_BRACKET = re.compile(r"[^\[\]{}\n]+")
+_JSON_STEP = {"[": 1, "{": 1, "]": -1, "}": -1, "\n": 0}
+
+
+def _json_depth(text: str, source: str) -> None:
+    """Refuse nesting deeper than MAX_NESTING before ``json.loads``, whose recursion would otherwise end in a
+    RecursionError (or, under a raised recursion limit, a crash). Linear-time regexes and a C-level running
+    sum, so a 2 MB file of brackets costs a fraction of a second; the line is found only on the error path."""
+    skeleton = _JSON_NOT_BRACKET.sub("", _JSON_STRING.sub("", _JSON_ESCAPE.sub("", text)))
+    if max(accumulate(map(_JSON_STEP.__getitem__, skeleton)), default=0) <= MAX_NESTING:
+        return
+    depth, line = 0, 1
+    for ch in skeleton:
+        depth += _JSON_STEP[ch]
+        line += ch == "\n"
+        if depth > MAX_NESTING:
+            break
+    raise MissionError(source, f"JSON nested too deeply (at most {MAX_NESTING} levels)", line)
+
+
 def _json(text: str, source: str) -> Any:
     if not text.strip():
         raise MissionError(source, "the file is empty")
+    _json_depth(text, source)
     try:
         return json.loads(text)
     except json.JSONDecodeError as exc:
@@ -160,6 +251,10 @@ def read_sdk_json(text: str, source: str = "<json>") -> Mission:
         raise MissionError(source, f"the top level must be an object or a list, got {type(data).__name__}")
     if not isinstance(items, list):
         raise MissionError(source, f"must be a list, got {type(items).__name__}", field=prefix or "(top level)")
+    if len(items) > MAX_CHECKPOINTS:  # before validating each one: the count alone decides
+        raise MissionError(
+            source, f"too many checkpoints: {len(items)} (at most {MAX_CHECKPOINTS})", field=prefix or "(top level)"
+        )
     rows = []
     for i, c in enumerate(items):
         fld = f"{prefix}[{i}]"
@@ -187,7 +282,14 @@ def read_sdk_json(text: str, source: str = "<json>") -> Mission:
 
 
 def read_qgc_plan(text: str, source: str = "<plan>") -> Mission:
-    """QGroundControl plan: every SimpleItem whose MAVLink command goes to a position becomes a checkpoint."""
+    """QGroundControl plan: the navigation waypoints (MAV_CMD 16, spline 82) are the checkpoints, in item order.
+
+    Takeoff, land, return-to-launch, loiter and DO_* items are actions, not places the rover must reach: their
+    command and params are checked, but they are not checkpoints. ``plannedHomePosition``, ``geoFence`` and
+    ``rallyPoints`` are not on the route and are ignored. Complex items (survey, corridor and structure scans)
+    are refused: their waypoints exist only once QGC generates them, and their polygon read as checkpoints
+    would be a route nobody planned.
+    """
     data = _json(text, source)
     if not isinstance(data, dict) or data.get("fileType") != "Plan":
         raise MissionError(source, 'not a QGroundControl plan (fileType must be "Plan")', field="fileType")
@@ -195,38 +297,81 @@ def read_qgc_plan(text: str, source: str = "<plan>") -> Mission:
     if not isinstance(mission, dict) or not isinstance(mission.get("items"), list):
         raise MissionError(source, "missing or not a list", field="mission.items")
     points: list[MissionCheckpoint] = []
+    others: list[str] = []
     for i, item in enumerate(mission["items"]):
         fld = f"mission.items[{i}]"
         if not isinstance(item, dict):
             raise MissionError(source, "an item must be an object", field=fld)
         kind = item.get("type")
         if kind == "ComplexItem":
-            raise MissionError(source, f"complex item {item.get('complexItemType', '?')!r} is not supported", field=fld)
-        if kind != "SimpleItem":
-            raise MissionError(source, f"unknown item type {kind!r}", field=f"{fld}.type")
-        if item.get("command") not in _QGC_POSITION_COMMANDS:
-            continue  # speed changes, camera triggers, ...: no position
-        params = item.get("params")
-        if not isinstance(params, list) or len(params) < 7:
-            raise MissionError(source, "params must be a list of 7 numbers", field=f"{fld}.params")
-        seq = item.get("doJumpId")
-        points.append(
-            _point(
+            raise MissionError(
                 source,
-                len(points) + 1,
-                params[4],
-                params[5],
-                fld=f"{fld}.params",
-                id=seq if isinstance(seq, int) else None,
+                f"complex item {item.get('complexItemType', '?')!r} is not supported: its waypoints are generated "
+                "by QGroundControl; convert it to plain waypoints there",
+                field=fld,
             )
+        if kind != "SimpleItem":
+            raise MissionError(source, f"unknown item type {_show(kind)}", field=f"{fld}.type")
+        command = item.get("command")
+        if isinstance(command, bool) or not isinstance(command, int):
+            raise MissionError(source, f"command must be a MAVLink command number, got {_show(command)}", field=fld)
+        nav = command in _QGC_WAYPOINTS
+        params = _qgc_params(source, item.get("params"), fld, nav)
+        if not nav:
+            others.append(_QGC_OTHER.get(command, f"MAV_CMD {command}"))
+            continue
+        frame = item.get("frame", 3)  # QGC always writes it; a hand-written plan without one means global
+        if isinstance(frame, bool) or frame not in _QGC_GLOBAL_FRAMES:
+            raise MissionError(
+                source,
+                f"frame {_show(frame)} is not a latitude/longitude frame "
+                f"(MAV_FRAME {', '.join(map(str, sorted(_QGC_GLOBAL_FRAMES)))})",
+                field=fld,
+            )
+        if len(points) >= MAX_CHECKPOINTS:
+            raise _too_many(source, fld=fld)
+        jump = item.get("doJumpId")
+        cid = jump if isinstance(jump, int) and not isinstance(jump, bool) else None
+        points.append(_point(source, len(points) + 1, params[4], params[5], fld=fld, id=cid))
+    if not points:
+        found = f" (found only: {', '.join(dict.fromkeys(others))})" if others else " (the item list is empty)"
+        raise MissionError(
+            source,
+            f"no navigation waypoints (MAV_CMD 16 / 82) in the plan{found}; takeoff, land, return-to-launch, "
+            "loiter and DO_* items are not checkpoints",
+            field="mission.items",
         )
-    name = Path(source).stem
-    return _finish(source, "qgc-plan", points, name=name)
+    return _finish(source, "qgc-plan", points, name=Path(source).stem)
+
+
+def _qgc_params(source: str, params: Any, fld: str, nav: bool) -> list[Any]:
+    """A SimpleItem's params: numbers, or null where QGC writes NaN ("unset"); a waypoint needs all seven
+    and numbers at 4/5 (latitude/longitude)."""
+    if not isinstance(params, list) or (nav and len(params) < 7):
+        raise MissionError(source, f"params must be a list of 7 numbers or nulls, got {_show(params)}", field=fld)
+    for j, v in enumerate(params):
+        position = nav and j in (4, 5)
+        if (v is None and not position) or (isinstance(v, int | float) and not isinstance(v, bool)):
+            continue
+        if position:
+            what = f"params[{j}] ({'latitude' if j == 4 else 'longitude'}) must be a number"
+        else:
+            what = f"params[{j}] must be a number or null"
+        raise MissionError(source, f"{what}, got {_show(v)}", field=fld)
+    return params
 
 
 # ----------------------------------------------------------------------------------------------
-# GPX (expat, for line numbers; expat refuses external entities and caps entity expansion)
+# GPX (expat, for line numbers; any DOCTYPE is refused, so no entity is ever declared or expanded)
 # ----------------------------------------------------------------------------------------------
+
+
+class _DoctypeRefused(Exception):
+    """Raised from expat's doctype handler; pyexpat stops the parse and re-raises it from ``Parse``."""
+
+    def __init__(self, line: int) -> None:
+        super().__init__(line)
+        self.line = line
 
 
 def read_gpx(text: str, source: str = "<gpx>", prefer: str | None = None) -> Mission:
@@ -262,10 +407,20 @@ def read_gpx(text: str, source: str = "<gpx>", prefer: str | None = None) -> Mis
             elif len(stack) >= 2 and stack[-2] in ("metadata", "gpx", "rte", "trk"):
                 meta_name.append(data)
 
+    def doctype(_name: str, _system_id: str | None, _public_id: str | None, _internal: int) -> None:
+        # GPX has no DTD; a DOCTYPE only serves to declare entities, which can expand a few hundred bytes into
+        # gigabytes (expat's amplification limit stops that, but only after the work) or name external files
+        raise _DoctypeRefused(parser.CurrentLineNumber)
+
     parser.StartElementHandler, parser.EndElementHandler, parser.CharacterDataHandler = start, end, chars
+    parser.StartDoctypeDeclHandler = doctype
     parser.SetParamEntityParsing(xml.parsers.expat.XML_PARAM_ENTITY_PARSING_NEVER)
     try:
         parser.Parse(text, True)
+    except _DoctypeRefused as exc:
+        raise MissionError(
+            source, "<!DOCTYPE> is not allowed in GPX files (no DTDs or entity declarations)", exc.line
+        ) from None
     except xml.parsers.expat.ExpatError as exc:
         raise MissionError(
             source, f"not valid XML: {xml.parsers.expat.errors.messages[exc.code]}", exc.lineno
@@ -275,6 +430,8 @@ def read_gpx(text: str, source: str = "<gpx>", prefer: str | None = None) -> Mis
     if kind not in found:
         raise MissionError(source, f"prefer must be rte, wpt or trk, got {prefer!r}")
     rows = found[kind]
+    if kind != "trkpt" and len(rows) > MAX_CHECKPOINTS:  # a track may hold more: it is thinned first
+        raise MissionError(source, f"too many checkpoints: {len(rows)} <{kind}> (at most {MAX_CHECKPOINTS})")
     points: list[MissionCheckpoint] = []
     last: tuple[float, float] | None = None
     for line, attrs, name in rows:
@@ -284,6 +441,8 @@ def read_gpx(text: str, source: str = "<gpx>", prefer: str | None = None) -> Mis
         cp = _point(source, len(points) + 1, attrs["lat"], attrs["lon"], line, name="".join(name).strip())
         if kind == "trkpt" and last is not None and _approx_m(last, (cp.latitude, cp.longitude)) < 10.0:
             continue
+        if len(points) >= MAX_CHECKPOINTS:
+            raise _too_many(source, line)
         last = (cp.latitude, cp.longitude)
         points.append(cp)
     if kind == "trkpt" and rows:  # keep the track's end
@@ -316,7 +475,10 @@ def read_csv(text: str, source: str = "<csv>") -> Mission:
     for lineno, line in enumerate(text.splitlines(), start=1):
         if not line.strip() or line.lstrip().startswith("#"):
             continue
-        row = next(csv.reader(io.StringIO(line)))
+        try:
+            row = next(csv.reader(io.StringIO(line)))
+        except csv.Error as exc:  # e.g. a cell over the csv module's field size limit
+            raise MissionError(source, f"not valid CSV: {exc}", lineno) from None
         cells = [c.strip() for c in row]
         low = [c.lower() for c in cells]
         if cols is None and not points and any(c in ("lat", "latitude") for c in low):
@@ -334,6 +496,8 @@ def read_csv(text: str, source: str = "<csv>") -> Mission:
         if len(cells) < need:
             raise MissionError(source, f"expected at least {need} columns (lat,lon[,name]), got {len(cells)}", lineno)
         name = cells[c["name"]] if "name" in c and c["name"] < len(cells) else ""
+        if len(points) >= MAX_CHECKPOINTS:
+            raise _too_many(source, lineno)
         points.append(_point(source, len(points) + 1, cells[c["lat"]], cells[c["lon"]], lineno, name=name))
     return _finish(source, "csv", points)
 
@@ -348,14 +512,7 @@ def read_yaml(text: str, source: str = "<yaml>") -> Mission:
     default radius, difficulty points, rules, time limit, simulator scenario."""
     if not text.strip():
         raise MissionError(source, "the file is empty")
-    try:
-        node = yaml.compose(text, Loader=yaml.SafeLoader)
-        data = yaml.safe_load(text)
-    except yaml.YAMLError as exc:
-        mark = getattr(exc, "problem_mark", None)
-        raise MissionError(
-            source, f"not valid YAML: {getattr(exc, 'problem', exc)}", mark.line + 1 if mark else None
-        ) from None
+    data, node = _load_yaml(text, source)
     if not isinstance(data, dict):
         raise MissionError(source, f"the top level must be a mapping, got {type(data).__name__}", 1)
     lines = _yaml_lines(node)
@@ -369,6 +526,8 @@ def read_yaml(text: str, source: str = "<yaml>") -> Mission:
         raise MissionError(
             source, f"must be a list, got {type(cps).__name__}", lines.get(("checkpoints",)), "checkpoints"
         )
+    if len(cps) > MAX_CHECKPOINTS:  # the composer counts only a plain "checkpoints:" key; "<<:" merges get here
+        raise _too_many(source, lines.get(("checkpoints", MAX_CHECKPOINTS)), "checkpoints")
     kw: dict[str, Any] = {}
     for key, kind in (("name", str), ("description", str), ("rules", str), ("scenario", str)):
         if key in data and data[key] is not None:
@@ -410,17 +569,140 @@ def read_yaml(text: str, source: str = "<yaml>") -> Mission:
     return _finish(source, "yaml", points, **kw)
 
 
-def _yaml_lines(node: yaml.Node | None, path: tuple = ()) -> dict[tuple, int]:
-    """Key path → 1-based line of the value's node, so field errors can name their line."""
+def _load_yaml(text: str, source: str) -> tuple[Any, yaml.Node | None]:
+    """Parse ``text`` once into (data, root node), refusing what no mission needs before it costs anything.
+
+    The parser (libyaml where PyYAML has it) only emits events; the nodes are composed here, not by
+    ``yaml.compose``, so that each limit is checked on each event as it arrives: anchors/aliases (the way a
+    few hundred bytes become gigabytes: the alias graph is small, but anything walking it as a tree is not),
+    more than YAML_MAX_NODES nodes, nesting deeper than MAX_NESTING, non-core tags, a second document and
+    more than MAX_CHECKPOINTS checkpoints. The Python data is then constructed from those nodes.
+    """
+    loader = _YAML_LOADER(text)
+    try:
+        root = _compose_yaml(loader, source)
+        if root is None:  # only comments
+            return None, None
+        try:
+            return loader.construct_document(root), root
+        except (ValueError, TypeError, KeyError, AttributeError, OverflowError) as exc:
+            # PyYAML's constructors raise plain errors for a scalar that matches a resolver but is no value,
+            # e.g. the timestamp 2024-13-45 or "!!int abc"
+            bad = _bad_yaml_scalar(loader, root)
+            line = bad.start_mark.line + 1 if bad is not None else None
+            what = _show(bad.value) if bad is not None else "a value"
+            raise MissionError(source, f"not valid YAML: {what} cannot be read ({exc})", line) from None
+    except yaml.YAMLError as exc:
+        mark = getattr(exc, "problem_mark", None)
+        raise MissionError(
+            source, f"not valid YAML: {getattr(exc, 'problem', exc)}", mark.line + 1 if mark else None
+        ) from None
+    finally:
+        loader.dispose()
+
+
+def _compose_yaml(loader: Any, source: str) -> yaml.Node | None:
+    """The single document's node graph, built from ``loader``'s events with every limit checked per event."""
+    root: yaml.Node | None = None
+    open_nodes: list[yaml.Node] = []  # collections being filled; a mapping holds key, value, ... until it closes
+    checkpoints: yaml.Node | None = None  # the root mapping's "checkpoints" sequence, counted as it fills
+    nodes = documents = 0
+    while True:
+        event = loader.get_event()
+        kind = type(event)
+        if kind is StreamEndEvent:
+            return root
+        if kind is StreamStartEvent or kind is DocumentEndEvent:
+            continue
+        line = event.start_mark.line + 1
+        if kind is DocumentStartEvent:
+            documents += 1
+            if documents > 1:
+                raise MissionError(source, "a mission file holds one YAML document, found a second", line)
+            continue
+        if kind is SequenceEndEvent or kind is MappingEndEvent:
+            node = open_nodes.pop()
+            node.end_mark = event.end_mark
+            if kind is MappingEndEvent:
+                node.value = list(zip(node.value[::2], node.value[1::2], strict=True))
+            continue
+        if kind is AliasEvent or event.anchor is not None:
+            sigil = "*" if kind is AliasEvent else "&"
+            raise MissionError(
+                source,
+                f"YAML aliases/anchors are not allowed in mission files (found {sigil}{event.anchor[:40]})",
+                line,
+            )
+        nodes += 1
+        if nodes > YAML_MAX_NODES:
+            raise MissionError(
+                source, f"too many YAML nodes (at most {YAML_MAX_NODES}; a mission needs under 8,000)", line
+            )
+        cls = _YAML_NODE_FOR[kind]
+        tag = event.tag
+        if tag is None or tag == "!":
+            tag = loader.resolve(cls, event.value if cls is yaml.ScalarNode else None, event.implicit)
+        elif tag not in _YAML_TAGS:
+            shown = tag.replace("tag:yaml.org,2002:", "!!")
+            raise MissionError(source, f"YAML tag {_show(shown)} is not allowed in mission files", line)
+        if cls is yaml.ScalarNode:
+            node = yaml.ScalarNode(tag, event.value, event.start_mark, event.end_mark, style=event.style)
+        elif len(open_nodes) >= MAX_NESTING:
+            raise MissionError(source, f"YAML nested too deeply (at most {MAX_NESTING} levels)", line)
+        else:
+            node = cls(tag, [], event.start_mark, None, flow_style=event.flow_style)
+        if open_nodes:
+            parent = open_nodes[-1]
+            parent.value.append(node)
+            if parent is checkpoints and len(parent.value) > MAX_CHECKPOINTS:
+                raise _too_many(source, line, "checkpoints")
+            if (
+                parent is root
+                and cls is yaml.SequenceNode
+                and isinstance(parent, yaml.MappingNode)
+                and len(parent.value) % 2 == 0  # the node is a value; its key is just before it
+                and parent.value[-2].value == "checkpoints"
+            ):
+                checkpoints = node
+        else:
+            root = node
+        if cls is not yaml.ScalarNode:
+            open_nodes.append(node)
+
+
+def _bad_yaml_scalar(loader: Any, root: yaml.Node) -> yaml.Node | None:
+    """The first scalar the constructor cannot turn into a value (only called once construction failed)."""
+    # the failed construction left its half-built nodes marked as in progress; start from a clean slate
+    loader.constructed_objects, loader.recursive_objects = {}, {}
+    todo = [root]
+    while todo:
+        node = todo.pop()
+        if isinstance(node, yaml.ScalarNode):
+            try:
+                loader.construct_object(node)
+            except (ValueError, TypeError, KeyError, AttributeError, OverflowError):
+                return node
+        elif isinstance(node, yaml.SequenceNode):
+            todo.extend(reversed(node.value))
+        else:
+            todo.extend(n for pair in reversed(node.value) for n in reversed(pair))
+    return None
+
+
+def _yaml_lines(root: yaml.Node | None) -> dict[tuple, int]:
+    """Key path → 1-based line (of the key, for a mapping entry), so field errors can name their line.
+
+    A walk with its own stack: the composer has bounded depth and size, and no aliases, so this is linear."""
     out: dict[tuple, int] = {}
-    if node is None:
-        return out
-    out[path] = node.start_mark.line + 1
-    if isinstance(node, yaml.MappingNode):
-        for k, v in node.value:
-            out.update(_yaml_lines(v, (*path, str(k.value))))
-            out[(*path, str(k.value))] = k.start_mark.line + 1
-    elif isinstance(node, yaml.SequenceNode):
-        for i, v in enumerate(node.value):
-            out.update(_yaml_lines(v, (*path, i)))
+    todo: list[tuple[tuple, yaml.Node]] = [((), root)] if root is not None else []
+    while todo:
+        path, node = todo.pop()
+        out.setdefault(path, node.start_mark.line + 1)
+        if isinstance(node, yaml.MappingNode):
+            for k, v in node.value:
+                key = (*path, str(k.value))
+                out[key] = k.start_mark.line + 1
+                todo.append((key, v))
+        elif isinstance(node, yaml.SequenceNode):
+            todo.extend(((*path, i), v) for i, v in enumerate(node.value))
     return out

@@ -145,18 +145,32 @@ def test_sdk_json_shapes_and_errors():
         parse_mission('[{"sequence": "1", "latitude": 1, "longitude": 1}]', "sdk-json", "s.json")
 
 
-def test_qgc_plan_skips_non_position_items_and_refuses_complex():
+def test_qgc_plan_skips_non_waypoint_items_and_refuses_complex():
     items = [
         {"type": "SimpleItem", "command": 178, "params": [1, 2, 0, 0, 0, 0, 0]},  # change speed
         {"type": "SimpleItem", "command": 16, "params": [0, 0, 0, None, 47.1, 8.5, 10], "doJumpId": 2},
+        {"type": "SimpleItem", "command": 21, "params": [0, 0, 0, None, 47.2, 8.6, 0]},  # land: not a checkpoint
     ]
     m = parse_mission(json.dumps({"fileType": "Plan", "mission": {"items": items}}), "qgc-plan", "p.plan")
     assert len(m.checkpoints) == 1 and m.checkpoints[0].latitude == 47.1
-    items.append({"type": "ComplexItem", "complexItemType": "survey"})
+    items[2] = {"type": "ComplexItem", "complexItemType": "survey"}
     with pytest.raises(MissionError, match=r"mission\.items\[2\]\): complex item 'survey'"):
         parse_mission(json.dumps({"fileType": "Plan", "mission": {"items": items}}), "qgc-plan", "p.plan")
     with pytest.raises(MissionError, match="fileType"):
         parse_mission('{"mission": {}}', "qgc-plan", "p.plan")
+
+
+def test_bundled_plan_with_takeoff_land_and_rtl_keeps_its_four_waypoints():
+    plan = json.loads((EXAMPLES / "campus_loop.plan").read_text())
+    items = plan["mission"]["items"]
+    takeoff = {**items[0], "command": 22, "doJumpId": 10}  # QGC puts takeoff/land at the home position
+    land = {**items[-1], "command": 21, "doJumpId": 11}
+    rtl = {"type": "SimpleItem", "command": 20, "frame": 2, "params": [0, 0, 0, 0, 0, 0, 0], "doJumpId": 12}
+    plan["mission"]["items"] = [takeoff, *items, land, rtl]
+    m = parse_mission(json.dumps(plan), "qgc-plan", "campus_loop.plan")
+    assert [c.id for c in m.checkpoints] == [1, 2, 3, 4]
+    for c, (lat, lon) in zip(m.checkpoints, CAMPUS, strict=True):
+        assert c.latitude == pytest.approx(lat, abs=1e-8) and c.longitude == pytest.approx(lon, abs=1e-8)
 
 
 def test_too_many_points_oversize_file_unknown_type(tmp_path):
