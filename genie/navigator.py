@@ -93,6 +93,12 @@ class NavigatorConfig:
     #: the loop delay and turn rate, measured: heading loops add the turn still to come (Smith predictor)
     response: ResponseConfig = field(default_factory=ResponseConfig)
     tick_s: float = 0.1  #: command streaming period (~10 Hz)
+    #: with real time, a command goes to the rover at least this often whatever the loop is waiting for (a
+    #: slow model, a frame request that fails or hangs): the last command again while it is younger than
+    #: ``command_hold_s``, a stop after that. The rover keeps its last command, and an SDK's watchdog that
+    #: fires mid-mission stops it where it stands. None = off.
+    command_refresh_s: float | None = 0.5
+    command_hold_s: float = 1.0
     #: telemetry and frames are polled every other tick (the SDK has new telemetry at < 10 Hz and frames
     #: at 3–5 fps; asking for them every tick only loads the rover's link). Commands go out every tick.
     telemetry_poll_s: float = 0.15
@@ -175,6 +181,7 @@ class RunResult:
     no_path_plans: int = 0
     fallback_plans: int = 0  #: no whole path free: crept along the free start of the best candidate
     commands_sent: int = 0
+    commands_refreshed: int = 0  #: sent by the command keeper while the loop was busy
     stop_sent: bool = False
     stopped_before_final_report: bool = False
     mean_cycle_ms: float = 0.0
@@ -332,8 +339,11 @@ class Navigator:
         self._init_state()
         if hasattr(self.model, "reset"):  # a model with memory between frames (classical) starts afresh
             self.model.reset()
+        keeper: asyncio.Task | None = None
         try:
             await self._setup()
+            if self.cfg.command_refresh_s is not None and isinstance(self.clock, RealClock):
+                keeper = asyncio.create_task(self._keep_commands(self.cfg.command_refresh_s))
             await self._loop()
         except asyncio.CancelledError:
             r.status, r.message = "cancelled", "task cancelled"
@@ -345,6 +355,10 @@ class Navigator:
         except Exception as exc:  # any bug or surprise still ends stopped
             r.status, r.message = "error", f"{type(exc).__name__}: {exc}"
         finally:
+            if keeper is not None:
+                keeper.cancel()
+                with contextlib.suppress(BaseException):
+                    await keeper
             await self._final_stop()
             r.elapsed_s = self.clock.now() - self.t0
             if self._cycle_ms:
@@ -369,6 +383,8 @@ class Navigator:
         self.final_stopping_since: float | None = None
         self.cmd = STOP
         self.last_sent: Command | None = None
+        self.last_sent_t = self.cmd_decided_t = self.clock.now()
+        self._send_lock = asyncio.Lock()
         self.rec: dict | None = None
         self.subgoal: tuple[float, float] | None = None
         self.subgoal_until = 0.0
@@ -572,11 +588,34 @@ class Navigator:
 
     async def _send(self, cmd: Command) -> None:
         self.cmd = cmd
+        self.cmd_decided_t = self.clock.now()
         self.response.sent(self.clock.now(), cmd.angular)
         self.loc.command_hint(cmd.linear, cmd.angular)
-        await self._io(self.rover.control(cmd.linear, cmd.angular, self.cfg.lamp), proves_alive=False)
+        async with self._send_lock:  # one command on the wire at a time: the rover sees them in order
+            await self._io(self.rover.control(cmd.linear, cmd.angular, self.cfg.lamp), proves_alive=False)
+            self.last_sent_t = self.clock.now()
         self.result.commands_sent += 1
         self.last_sent = cmd
+
+    async def _keep_commands(self, period_s: float) -> None:
+        """Beside the loop: no gap longer than ``period_s`` between commands while the loop is busy."""
+        while True:
+            await asyncio.sleep(period_s / 2)
+            now = self.clock.now()
+            if now - self.last_sent_t < period_s or self._send_lock.locked():
+                continue
+            last = self.last_sent or STOP
+            moving = last.linear != 0.0 or last.angular != 0.0
+            stale = moving and now - self.cmd_decided_t > self.cfg.command_hold_s
+            cmd = Command(0.0, 0.0, "refresh: no fresh command") if stale else last
+            async with self._send_lock:
+                if self.clock.now() - self.last_sent_t < period_s:
+                    continue  # the loop sent one meanwhile
+                await self._io(self.rover.control(cmd.linear, cmd.angular, self.cfg.lamp), proves_alive=False)
+                self.last_sent_t = self.clock.now()
+            self.result.commands_refreshed += 1
+            if stale:
+                self.last_sent = cmd
 
     async def _final_stop(self) -> None:
         """The one exit: stop, whatever happened. Retries a little; never raises."""

@@ -597,3 +597,49 @@ def test_ground_too_far_ahead_for_a_low_camera_is_left_unobserved(profile, heigh
     else:
         assert far == 0.0
         assert np.isnan(bev[ahead > cut_m + 0.01]).all()
+
+
+class SlowGround(OpenGround):
+    """Open ground, but every frame after the first takes ``delay_s`` to segment (a CPU-bound model)."""
+
+    def __init__(self, delay_s: float) -> None:
+        self.delay_s, self.calls = delay_s, 0
+
+    def predict(self, rgb: np.ndarray) -> np.ndarray:
+        import time
+
+        self.calls += 1
+        if self.calls > 1:
+            time.sleep(self.delay_s)
+        return super().predict(rgb)
+
+
+def _gaps_while_driving(rover: FakeRover) -> list[float]:
+    """Gaps between commands from the first drive command to the last command before the final stop."""
+    ts = [t for t, _lin, _ang in rover.control_attempts]
+    first = next(i for i, (_t, lin, _a) in enumerate(rover.control_attempts) if lin > 0)
+    span = ts[first:-1]
+    return [b - a for a, b in zip(span[:-1], span[1:], strict=True)]
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("refresh", [0.5, None])
+def test_slow_perception_never_leaves_the_rover_without_a_command_for_long(refresh):
+    from genie.navigator import RealClock
+
+    clock = RealClock()
+    rover = FakeRover(clock, checkpoints_enu=((0.0, 60.0),))  # type: ignore[arg-type]
+    cfg = NavigatorConfig(time_limit_s=6.0, command_refresh_s=refresh, command_hold_s=1.0)
+    nav = Navigator(rover, SlowGround(1.6), PROFILE, cfg, clock=clock)
+    r = run(nav)
+    assert r.status == "timeout", r.message
+    assert_ends_stopped(rover)
+    gaps = _gaps_while_driving(rover)
+    if refresh is None:  # the loop alone waits for the model: the rover goes without commands for > 1 s
+        assert max(gaps) > 1.2, max(gaps)
+        return
+    assert max(gaps) < 0.8, f"longest gap between commands {max(gaps):.2f} s"
+    assert r.commands_refreshed > 0
+    # a model slower than command_hold_s: the keeper's repeats end in stops, not in an old drive command
+    refreshed_stops = [c for c in rover.control_attempts if c[1] == 0.0 and c[2] == 0.0]
+    assert len(refreshed_stops) >= 2
