@@ -19,12 +19,11 @@ IOU_MIN = 0.99
 
 
 def _frame() -> tuple[np.ndarray, str]:
-    shared = Path(
-        os.environ.get("GENIE_SHARED_FIXTURES", Path(__file__).resolve().parents[2].parent / "shared/fixtures/real")
-    )
-    p = shared / "corridor_rgb.npy"
+    p = Path(__file__).resolve().parents[1] / "assets" / "corridor.jpg"  # shipped with the package
     if p.exists():
-        return np.load(p), "real corridor frame 512×512 (resized to 1024×1024)"
+        from PIL import Image
+
+        return np.asarray(Image.open(p).convert("RGB")), "real corridor frame 512×512 (resized to 1024×1024)"
     rng = np.random.default_rng(0)
     return rng.integers(0, 256, (576, 1024, 3), dtype=np.uint8), "random 1024×576 frame"
 
