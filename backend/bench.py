@@ -44,14 +44,33 @@ PHASES = ("api_single_client", "api_idle", "api_during_run")
 # -- child processes (spawned: module-level functions, light imports) ---------------------------------------
 
 
-def _api_load(url: str, paths: list[str], clients: int, requests: int, out: Any) -> None:
+def _load_generator() -> None:
+    """Load generators stand in for clients on other machines: they send as much as before, but their own
+    CPU (building requests, reading answers) yields to the processes under test on this small machine."""
+    with contextlib.suppress(OSError):
+        os.nice(10)
+
+
+def _api_load(
+    url: str, paths: list[str], clients: int, requests: int, out: Any, active: Any = None, stop: Any = None
+) -> None:
+    """``clients`` closed-loop clients; with ``active`` / ``stop`` (a background load) they poll while
+    ``active`` is set until ``stop``, at a lower CPU priority (see :func:`_load_generator`)."""
     import httpx
+
+    if active is not None:
+        _load_generator()
 
     async def one(i: int) -> list[tuple[str, float, int]]:
         rec = []
         async with httpx.AsyncClient(base_url=url, timeout=30) as c:
             await c.get(paths[0])  # connect + warm
             for k in range(requests):
+                if stop is not None and stop.is_set():
+                    break
+                if active is not None and not active.is_set():
+                    await asyncio.sleep(0.02)
+                    continue
                 p = paths[(i + k) % len(paths)]
                 t0 = time.perf_counter()
                 r = await c.get(p)
@@ -94,13 +113,17 @@ def big_yaml(size: int = 1_040_000) -> bytes:
     return head + row * ((size - len(head)) // len(row))
 
 
-def _upload_load(url: str, stop: Any, out: Any) -> None:
-    """Upload a 1 MiB YAML mission again and again (one at a time) until told to stop."""
+def _upload_load(url: str, stop: Any, active: Any, out: Any) -> None:
+    """Upload a 1 MiB YAML mission again and again (one at a time) while ``active``, until told to stop."""
     import httpx
 
+    _load_generator()
     body, answers = big_yaml(), []
     with httpx.Client(base_url=url, timeout=60, headers={"Authorization": f"Bearer {TOKEN}"}) as c:
         while not stop.is_set():
+            if not active.is_set():
+                time.sleep(0.02)
+                continue
             t0 = time.perf_counter()
             r = c.post("/api/missions", files={"file": ("big.yaml", body, "application/x-yaml")})
             answers.append((r.status_code, (time.perf_counter() - t0) * 1e3))
@@ -248,7 +271,7 @@ def run(
     history: int = 50,
     quiet_s: float = 8.0,
     estops: int = 30,
-    rate_window_s: float = 15.0,
+    rate_window_s: float = 8.0,
 ) -> dict:
     """Run the benchmark, print a table, write ``bench_server.png`` into ``out_dir``; returns the figures."""
     import httpx
@@ -351,21 +374,15 @@ def run(
 
 
 class _CommandLog:
-    """Every command the built-in simulator takes: ``(time.time(), linear, angular)`` (wraps its ``control``)."""
+    """The commands the built-in simulator took, ``(time.time(), linear, angular)``, from its /sim/commands."""
 
-    def __init__(self, sim: Any) -> None:
-        self.sim, self.orig, self.log = sim, sim.control, []
+    def __init__(self, sim_url: str) -> None:
+        self.url, self.log = sim_url, []
 
-        def control(body: Any) -> dict:
-            ans = self.orig(body)
-            cmd = body.get("command", {})
-            self.log.append((time.time(), float(cmd.get("linear", 0.0)), float(cmd.get("angular", 0.0))))
-            return ans
+    def fetch(self) -> None:
+        import httpx
 
-        sim.control = control
-
-    def close(self) -> None:
-        self.sim.control = self.orig
+        self.log = [tuple(c) for c in httpx.get(f"{self.url}/sim/commands", timeout=30).json()["commands"]]
 
     def rate(self, t0: float, t1: float) -> float:
         return sum(1 for t, _l, _a in self.log if t0 <= t < t1) / max(1e-9, t1 - t0)
@@ -374,44 +391,62 @@ class _CommandLog:
         return next((u for u, lin, ang in self.log if u >= t and lin == 0.0 and ang == 0.0), None)
 
 
-def _estop_phase(ctx: Any, srv: _Server, run_id: int, paths: list[str], clients: int, n: int, window_s: float) -> dict:
-    """Command rate to the rover idle vs under load (8 polling clients + 1 MiB YAML uploads back to back),
-    then ``n`` e-stops under the same load: latency = e-stop request sent → the rover has taken a stop."""
-    sim = srv.app.state.manager.rovers["sim"]._sim
-    cmds = _CommandLog(sim)
+def _estop_phase(
+    ctx: Any, srv: _Server, run_id: int, paths: list[str], clients: int, n: int, window_s: float, pairs: int = 3
+) -> dict:
+    """Command rate to the rover in alternating windows without and with load (8 polling clients + 1 MiB
+    YAML uploads back to back), then ``n`` e-stops under the same load: latency = e-stop request sent → the
+    rover has taken a stop. Alternating windows, because the navigator's own rate changes along the route."""
+    cmds = _CommandLog(srv.app.state.manager.rovers["sim"].url)
+    stop, active = ctx.Event(), ctx.Event()
+    up_q, poll_q, es_q = ctx.Queue(), ctx.Queue(), ctx.Queue()
+    up = ctx.Process(target=_upload_load, args=(srv.url, stop, active, up_q), daemon=True)
+    polls = ctx.Process(target=_api_load, args=(srv.url, paths, clients, 10**9, poll_q, active, stop), daemon=True)
+    up.start()
+    polls.start()
+    idle, loaded = [], []
     try:
-        print(f"server bench: command rate {window_s:.0f} s idle, then under load; then {n} e-stops under load")
-        t0 = time.time()
-        time.sleep(window_s)
-        idle_rate = cmds.rate(t0, time.time())
-        stop, up_q, poll_q = ctx.Event(), ctx.Queue(), ctx.Queue()
-        up = ctx.Process(target=_upload_load, args=(srv.url, stop, up_q), daemon=True)
-        polls = ctx.Process(target=_api_load, args=(srv.url, paths, clients, 10**6, poll_q), daemon=True)
-        up.start()
-        polls.start()
-        time.sleep(2.0)
-        t1 = time.time()
-        time.sleep(window_s)
-        load_rate = cmds.rate(t1, time.time())
-        es_q = ctx.Queue()
+        print(f"server bench: command rate, {pairs} x ({window_s:.0f} s idle, {window_s:.0f} s under load)")
+        for _ in range(pairs):
+            active.clear()
+            time.sleep(1.0)  # what the last window left in flight drains
+            t0 = time.time()
+            time.sleep(window_s)
+            idle.append((t0, time.time()))
+            active.set()
+            time.sleep(1.0)
+            t0 = time.time()
+            time.sleep(window_s)
+            loaded.append((t0, time.time()))
+        print(f"server bench: {n} e-stops under load")
         es = ctx.Process(target=_estops, args=(srv.url, run_id, n, 1.0, es_q), daemon=True)
         es.start()
         sent = es_q.get(timeout=60 + n * 5)
         es.join(timeout=10)
+    finally:
         stop.set()
+        active.set()
         uploads = up_q.get(timeout=120)
         up.join(timeout=30)
-        polls.kill()
-    finally:
-        cmds.close()
+        with contextlib.suppress(Exception):
+            poll_q.get(timeout=60)
+        polls.join(timeout=30)
+        if polls.is_alive():
+            polls.kill()
+        cmds.fetch()
+    idle_rates = [cmds.rate(*w) for w in idle]
+    load_rates = [cmds.rate(*w) for w in loaded]
+    idle_rate, load_rate = statistics.fmean(idle_rates), statistics.fmean(load_rates)
     lat = []
     for t_sent, _t_ans, _code in sent:
         u = cmds.first_stop_after(t_sent)
         if u is not None:
             lat.append((u - t_sent) * 1e3)
     return {
+        "windows_s": window_s,
         "command_rate_idle_per_s": round(idle_rate, 2),
         "command_rate_under_load_per_s": round(load_rate, 2),
+        "command_rate_windows": {"idle": [round(r, 2) for r in idle_rates], "load": [round(r, 2) for r in load_rates]},
         "command_rate_ratio": round(load_rate / idle_rate, 3) if idle_rate else None,
         "estops": len(sent),
         "estop_http_errors": sum(1 for s in sent if s[2] != 200),

@@ -65,6 +65,20 @@ def _swagger_ui_files() -> Path | None:
     return d if (d / "swagger-ui-bundle.js").is_file() else None
 
 
+def _share_the_interpreter(api_threads: int) -> None:
+    """Keep the event loop (the e-stop, the sockets) responsive while request handlers use the CPU.
+
+    Handlers that are plain functions run in worker threads and hold the interpreter lock while they build
+    responses; the loop thread gets it back only at a switch. Fewer such threads at once and a shorter switch
+    interval mean the loop waits a few milliseconds, not a few hundred, for its turn under load."""
+    import sys
+
+    import anyio.to_thread
+
+    anyio.to_thread.current_default_thread_limiter().total_tokens = api_threads
+    sys.setswitchinterval(0.001)
+
+
 def create_app(settings: Settings | None = None, *, start_simulator: bool = True) -> FastAPI:
     settings = settings or Settings()
     settings.data_dir.mkdir(parents=True, exist_ok=True)
@@ -73,9 +87,10 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
+        _share_the_interpreter(settings.api_threads)
         await asyncio.to_thread(upgrade, engine)
         note_database(settings.db_url, settings.data_dir)
-        interrupted = await asyncio.to_thread(mark_interrupted, engine, stop_url)
+        interrupted = await asyncio.to_thread(mark_interrupted, engine, stop_url, settings.data_dir)
         if interrupted:
             log.warning("runs %s were active when the server stopped: marked interrupted", interrupted)
         await asyncio.to_thread(_load_demo, engine, settings)

@@ -44,6 +44,9 @@ class Settings(BaseSettings):
     header_timeout_s: float = Field(10.0, gt=0)  #: a connection must send its request headers within this
     max_connections_per_client: int = Field(64, ge=1)  #: open connections per client address
     max_connections: int = Field(512, ge=8)  #: all connections and requests at once (then 503)
+    api_threads: int = Field(4, ge=1, le=64)  #: request handlers running at once in threads (the rest wait)
+    worker_priority_boost: int = Field(5, ge=0, le=19)  #: run workers this much nicer than the API (needs root
+    #: or CAP_SYS_NICE; without, they keep the default priority)
 
     @field_validator("cors_origins", mode="before")
     @classmethod

@@ -597,6 +597,17 @@ class Navigator:
         self.result.commands_sent += 1
         self.last_sent = cmd
 
+    async def stop_now(self) -> None:
+        """A stop on the rover link at once, after any command already on the wire (an e-stop from outside
+        the loop; :meth:`hold` keeps the stops coming)."""
+        lock = getattr(self, "_send_lock", None)
+        if lock is None:  # not driving yet: the loop's first command is a stop while held
+            return
+        async with lock:
+            await self._io(self.rover.control(0.0, 0.0, self.cfg.lamp), proves_alive=False)
+            self.last_sent_t = self.clock.now()
+        self.last_sent = STOP
+
     async def _keep_commands(self, period_s: float) -> None:
         """Beside the loop: no gap longer than ``period_s`` between commands while the loop is busy."""
         while True:

@@ -104,7 +104,7 @@ async def control(ws: WebSocket, run_id: int) -> None:
                     rover = sup.rover.id if sup is not None else None
                     if rover is None:
                         raise ValueError(f"run {run_id} is not active")
-                    await run_in_threadpool(manager.estop, rover)
+                    await manager.estop(rover)
                     await ws.send_text(json.dumps({"ok": True, "estop": True}))
                     continue
                 lin, ang = msg.get("linear"), msg.get("angular")

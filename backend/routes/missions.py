@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import asyncio
+
 from fastapi import APIRouter, HTTPException, Request, Response, UploadFile, status
 from sqlmodel import Session, select
 from starlette.concurrency import run_in_threadpool
@@ -40,7 +42,8 @@ async def upload_mission(request: Request, file: UploadFile, s: SessionDep, sett
     # read in a child process with time and memory limits, stored from a worker thread: neither the parse
     # nor the database write ever runs on the event loop the e-stop and the live streams use
     try:
-        mission, name, fmt = await run_in_threadpool(parse_isolated, file.filename, raw, settings.max_upload_bytes)
+        # its own thread pool, not the request threads: a parse may wait seconds for its child
+        mission, name, fmt = await asyncio.to_thread(parse_isolated, file.filename, raw, settings.max_upload_bytes)
     except UploadError as exc:
         raise HTTPException(exc.status, str(exc)) from None
     return await run_in_threadpool(_store, s, mission, name, fmt, raw)

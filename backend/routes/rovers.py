@@ -35,4 +35,4 @@ async def estop(rover_id: str, manager: ManagerDep) -> EstopOut:
     (if any) is paused with reason ``e-stop`` so the navigator does not drive again until resumed."""
     if rover_id not in manager.rovers:
         raise HTTPException(404, f"rover {rover_id!r} not found; rovers: {', '.join(manager.rovers)}")
-    return EstopOut(**await run_in_threadpool(manager.estop, rover_id))
+    return EstopOut(**await manager.estop(rover_id))

@@ -3,12 +3,14 @@ the ``.rrd`` recording and its Rerun viewer link."""
 
 from __future__ import annotations
 
+import asyncio
 from pathlib import Path
 
 from fastapi import APIRouter, HTTPException, Query, Request, Response, status
 from fastapi.responses import FileResponse
 from sqlalchemy.orm import defer
 from sqlmodel import select
+from starlette.concurrency import run_in_threadpool
 
 from backend.deps import ManagerDep, Read, SessionDep, SettingsDep, Write
 from backend.models import ACTIVE_STATUSES, FINAL_STATUSES, Intervention, Mission, Run, RunEvent
@@ -71,6 +73,7 @@ def start_run(body: RunCreate, s: SessionDep, manager: ManagerDep, settings: Set
         live_fps=settings.live_fps,
         teleop_deadman_s=settings.teleop_deadman_s,
         stop_retry_s=settings.rover_stop_retry_s,
+        priority_boost=settings.worker_priority_boost,
     )
     try:
         manager.start(int(run.id), from_row(mission), mission_origin(mission), body.rover, opts)  # type: ignore[arg-type]
@@ -108,43 +111,48 @@ def show_run(run_id: int, s: SessionDep, manager: ManagerDep) -> RunOut:
     return run_out(s, get_run(s, run_id), manager)
 
 
-def _control(run_id: int, s: SessionDep, manager: ManagerDep, action: str) -> RunOut:
-    # the action first, from the manager's state: a failing database must not delay a pause or a stop
+async def _control(run_id: int, s: SessionDep, manager: ManagerDep, action: str) -> RunOut:
+    # the action first, on the event loop from the manager's state: neither a failing database nor busy
+    # request threads may delay a pause or a stop
     sup = manager.get(run_id)
     if sup is None:
-        run = get_run(s, run_id)
-        if action == "stop" and run.status in ACTIVE_STATUSES:  # a record no supervisor owns: end it
-            run.status, run.reason = "interrupted", "no run was active for this record; ended on stop"
-            s.add(run)
-            s.commit()
-            return run_out(s, run, manager)
-        raise HTTPException(409, f"run {run_id} is not active ({run.status})")
+        return await run_in_threadpool(_inactive, run_id, s, manager, action)
     try:
         getattr(sup, action)()
     except RunStateError as exc:
         raise HTTPException(409, str(exc)) from None
     if action == "stop":
-        sup.done.wait(10.0)
+        await asyncio.to_thread(sup.done.wait, 10.0)  # not a request thread: those serve the reads
         s.expire_all()
-    return run_out(s, get_run(s, run_id), manager)
+    return await run_in_threadpool(lambda: run_out(s, get_run(s, run_id), manager))
+
+
+def _inactive(run_id: int, s: SessionDep, manager: ManagerDep, action: str) -> RunOut:
+    run = get_run(s, run_id)
+    if action == "stop" and run.status in ACTIVE_STATUSES:  # a record no supervisor owns: end it
+        run.status, run.reason = "interrupted", "no run was active for this record; ended on stop"
+        s.add(run)
+        s.commit()
+        return run_out(s, run, manager)
+    raise HTTPException(409, f"run {run_id} is not active ({run.status})")
 
 
 @router.post("/{run_id}/pause", response_model=RunOut, dependencies=[Write], responses=_409)
-def pause_run(run_id: int, s: SessionDep, manager: ManagerDep) -> RunOut:
+async def pause_run(run_id: int, s: SessionDep, manager: ManagerDep) -> RunOut:
     """Hold the robot (it gets stops); perception and the live view go on."""
-    return _control(run_id, s, manager, "pause")
+    return await _control(run_id, s, manager, "pause")
 
 
 @router.post("/{run_id}/resume", response_model=RunOut, dependencies=[Write], responses=_409)
-def resume_run(run_id: int, s: SessionDep, manager: ManagerDep) -> RunOut:
+async def resume_run(run_id: int, s: SessionDep, manager: ManagerDep) -> RunOut:
     """Resume a paused run (after the operator, an e-stop, or a lost link once the rover answers again)."""
-    return _control(run_id, s, manager, "resume")
+    return await _control(run_id, s, manager, "resume")
 
 
 @router.post("/{run_id}/stop", response_model=RunOut, dependencies=[Write], responses=_409)
-def stop_run(run_id: int, s: SessionDep, manager: ManagerDep) -> RunOut:
+async def stop_run(run_id: int, s: SessionDep, manager: ManagerDep) -> RunOut:
     """End the run: the navigator sends a stop and the score is stored."""
-    return _control(run_id, s, manager, "stop")
+    return await _control(run_id, s, manager, "stop")
 
 
 @router.get("/{run_id}/score", response_model=ScoreOut, dependencies=[Read], responses=_404)

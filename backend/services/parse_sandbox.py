@@ -9,7 +9,9 @@ its time is killed, one that needs more memory than its limit fails there, and t
 
 from __future__ import annotations
 
+import contextlib
 import multiprocessing as mp
+import os
 import resource
 import threading
 from multiprocessing.connection import Connection
@@ -28,6 +30,8 @@ _slots = threading.BoundedSemaphore(MAX_CONCURRENT)
 
 def _child(conn: Connection, filename: str | None, raw: bytes, max_bytes: int, memory_bytes: int) -> None:
     """Child process: limit the address space, read, send back ``("ok", result)`` or ``("error", status, text)``."""
+    with contextlib.suppress(OSError):
+        os.nice(10)  # a parse yields the CPU to the control loop and the API
     try:
         _soft, hard = resource.getrlimit(resource.RLIMIT_AS)
         limit = memory_bytes if hard == resource.RLIM_INFINITY else min(memory_bytes, hard)

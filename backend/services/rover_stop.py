@@ -13,3 +13,15 @@ def stop_url(url: str | None, timeout_s: float = 2.0) -> bool:
         return r.status_code < 400
     except httpx.HTTPError:
         return False
+
+
+async def stop_url_async(url: str | None, timeout_s: float = 2.0) -> bool:
+    """The same stop from an event loop, without a worker thread (the e-stop path)."""
+    if not url:
+        return False
+    try:
+        async with httpx.AsyncClient(timeout=timeout_s) as c:
+            r = await c.post(f"{url.rstrip('/')}/control", json={"command": {"linear": 0, "angular": 0}})
+        return r.status_code < 400
+    except httpx.HTTPError:
+        return False

@@ -10,6 +10,7 @@ from __future__ import annotations
 import logging
 import threading
 from dataclasses import dataclass
+from typing import Any
 
 import httpx
 
@@ -76,49 +77,46 @@ class SdkRover(RoverSlot):
 
 
 class SimRover(RoverSlot):
-    """The built-in simulator, served over the SDK API on a loopback port, started on first use."""
+    """The built-in simulator: a process of its own serving the SDK API on a loopback port, started on first
+    use. It shares no interpreter with the server, so API load slows it no more than it would a real rover."""
 
     def __init__(self, default_scenario: str = "campus_loop") -> None:
         self.id, self.name, self.kind = "sim", "Built-in simulator", "simulator"
         self.default_scenario = default_scenario
-        self._server = None
-        self._sim = None
+        self._proc: Any = None
         self._lock = threading.Lock()
 
     @property
     def url(self) -> str | None:
-        return self._server.url if self._server is not None else None
+        return self._proc.url if self._proc is not None else None
 
     def start(self) -> None:
         """Start the simulator with the default scenario (once; later runs load their own scenario)."""
         with self._lock:
-            if self._server is not None:
+            if self._proc is not None and self._proc.alive():
                 return
             from genie.commands.sim import resolve_scenario
-            from genie.sim.server import ServerThread
-            from genie.sim.simulator import Simulator
+            from genie.sim.process import SimProcess
 
-            self._sim = Simulator(resolve_scenario(self.default_scenario))
-            self._server = ServerThread(self._sim).start()
-            log.info("built-in simulator at %s", self._server.url)
+            self._proc = SimProcess(resolve_scenario(self.default_scenario))
+            log.info("built-in simulator at %s", self._proc.url)
 
     def prepare(self, mission: Mission, clock: str) -> Prepared:
         from genie.evaluation.runner import RunOptions, _is_dark, scenario_for
 
         self.start()
-        assert self._sim is not None and self._server is not None
+        assert self._proc is not None
         if not mission.scenario:
             mission = _with_scenario(mission, self.default_scenario)
         sc = scenario_for(mission, RunOptions(clock=clock))
-        self._sim.load(sc)
-        self._sim.warm()
-        return Prepared(self._server.url, self._sim.profile, sc.name, 1 if _is_dark(sc) else None)
+        self._proc.load(sc, warm=True)
+        return Prepared(self._proc.url, get_profile(sc.robot.profile), sc.name, 1 if _is_dark(sc) else None)
 
     def close(self) -> None:
         with self._lock:
-            if self._server is not None:
-                self._server.stop()
-                self._server = None
+            if self._proc is not None:
+                self._proc.stop()
+                self._proc = None
 
 
 def _with_scenario(mission: Mission, scenario: str) -> Mission:

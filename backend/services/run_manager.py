@@ -13,6 +13,7 @@ a fresh connection; the e-stop sends its own stop from the server whatever the w
 
 from __future__ import annotations
 
+import asyncio
 import contextlib
 import datetime as dt
 import logging
@@ -33,6 +34,7 @@ from backend.db import session_scope
 from backend.models import ACTIVE_STATUSES, CheckpointEvent, Intervention, Run, RunEvent, utcnow
 from backend.services import run_channel as ch
 from backend.services.live import LiveHub
+from backend.services.rover_stop import stop_url_async
 from backend.services.rovers import Prepared, RoverSlot
 from backend.services.run_worker import WorkerSpec, worker_main
 from backend.services.scoring import run_score
@@ -140,6 +142,7 @@ class RunOptions:
     teleop_deadman_s: float = 0.5
     stop_retry_s: float = 1.0
     navigator: dict | None = None  #: NavigatorConfig field overrides (tests)
+    priority_boost: int = 5  #: the worker's nice value this much below the server's, where allowed
 
 
 class RunSupervisor:
@@ -456,6 +459,7 @@ class RunSupervisor:
             recording_path=str(self.recording_path),
             rerun_grpc_url=viewer.grpc_url if viewer is not None and getattr(viewer, "running", False) else None,
             rover_id=self.rover.id,
+            priority_boost=o.priority_boost,
         )
 
     def _apply(self, msg: Any) -> ch.Finished | None:
@@ -563,6 +567,7 @@ class RunManager:
         self.active: dict[int, RunSupervisor] = {}
         self.rerun = rerun
         self._lock = threading.Lock()
+        self._tasks: set[asyncio.Task] = set()
 
     def start(
         self, run_id: int, mission: Mission, origin: tuple[float, float], rover_id: str, opts: RunOptions
@@ -586,20 +591,27 @@ class RunManager:
             if sup.rover.active_run_id == sup.run_id:
                 sup.rover.active_run_id = None
 
-    def estop(self, rover_id: str) -> dict:
-        """Stop the rover now (a fresh connection, not the run's loop), then hold its active run."""
+    async def estop(self, rover_id: str) -> dict:
+        """Stop the rover now: the run's worker is told first (it holds the navigator and sends a stop at
+        once on its own link), then a stop goes from here on a fresh connection. No worker thread, no
+        database: nothing the API is busy with stands in the way."""
         slot = self.rovers[rover_id]
         run_id = slot.active_run_id
         sup = self.active.get(run_id) if run_id is not None else None
         if sup is not None:  # hold the navigator first so its next tick does not undo the stop
             with contextlib.suppress(RunStateError):
                 sup.pause("e-stop")
-        ok = slot.stop_now()
-        if sup is not None:  # a command the loop was already sending may land after ours: stop again
-            time.sleep(0.15)
-            ok = slot.stop_now() or ok
-            sup.event("estop", {"stop_delivered": ok})
+        ok = await stop_url_async(slot.url)
+        if sup is not None:  # a command the loop was already sending may land after ours: stop again soon
+            task = asyncio.get_running_loop().create_task(self._second_stop(slot, sup))
+            self._tasks.add(task)
+            task.add_done_callback(self._tasks.discard)
         return {"rover": rover_id, "stop_delivered": ok, "run_id": run_id}
+
+    async def _second_stop(self, slot: RoverSlot, sup: RunSupervisor) -> None:
+        await asyncio.sleep(0.15)
+        ok = await stop_url_async(slot.url)
+        sup.event("estop", {"stop_delivered": ok})
 
     def shutdown(self, timeout_s: float = 15.0) -> None:
         """Server going down: stop every run (each ends with a stop command) and flush the database."""
@@ -624,21 +636,26 @@ def close_open_interventions(s: Any, run_id: int, why: str) -> None:
         s.add(iv)
 
 
-def mark_interrupted(engine: Engine, stop: Callable[[str | None], bool]) -> list[int]:
-    """At start: runs that were active when the server died are ``interrupted``; their rover gets a stop."""
+def mark_interrupted(engine: Engine, stop: Callable[[str | None], bool], data_dir: Path | None = None) -> list[int]:
+    """At start: runs that were active when the server died are ``interrupted``; their rover gets a stop, and
+    the recording the dead worker left (written as it went, never closed) is linked and marked partial."""
     ids: list[int] = []
     with session_scope(engine) as s:
         for run in s.exec(select(Run).where(Run.status.in_(ACTIVE_STATUSES))):  # type: ignore[attr-defined]
             delivered = stop(run.rover_url) if run.rover != "sim" else False
             run.status, run.reason = "interrupted", "the server stopped during the run"
             run.ended_at = run.ended_at or utcnow()
+            rrd = data_dir / "runs" / str(run.id) / "run.rrd" if data_dir is not None else None
+            partial = rrd is not None and rrd.is_file() and rrd.stat().st_size > 0
+            if partial and not run.recording_path:
+                run.recording_path = str(rrd)
             s.add(run)
             s.add(
                 RunEvent(
                     run_id=run.id,
                     t=run.elapsed_s,
                     kind="interrupted",
-                    data={"stop_sent": delivered, "rover": run.rover},
+                    data={"stop_sent": delivered, "rover": run.rover, "recording": "partial" if partial else None},
                 )
             )
             close_open_interventions(s, int(run.id), "closed: server restart")  # type: ignore[arg-type]

@@ -77,6 +77,7 @@ class WorkerSpec:
     recording_path: str | None = None
     rerun_grpc_url: str | None = None
     rover_id: str = "sim"
+    priority_boost: int = 5  #: lower the worker's nice value by this much where allowed (0 = leave it)
 
 
 class ReportSender:
@@ -176,6 +177,8 @@ class RunWorker:
                 self.teleop = None
             if nav is not None:
                 nav.hold(msg.reason, self._teleop_command if msg.teleop else None)
+                if msg.reason == "e-stop":  # now, not at the loop's next tick
+                    self._spawn(nav.stop_now())
         elif isinstance(msg, ch.Release):
             self.hold = None
             if nav is not None:
@@ -223,7 +226,10 @@ class RunWorker:
             except Exception as exc:
                 self.event("intervention_mirror_failed", {"call": what, "error": f"{type(exc).__name__}: {exc}"})
 
-        task = asyncio.ensure_future(go())
+        self._spawn(go())
+
+    def _spawn(self, coro: Any) -> None:
+        task = asyncio.ensure_future(coro)
         self._tasks.add(task)
         task.add_done_callback(self._tasks.discard)
 
@@ -534,11 +540,23 @@ def _plain_dict(d: dict) -> dict:
     return _plain(d)
 
 
+def raise_priority(boost: int, what: str) -> None:
+    """The control loop before the API and its clients: a lower nice value where the OS allows it (root or
+    CAP_SYS_NICE); elsewhere it keeps the default and says so once."""
+    if boost <= 0:
+        return
+    try:
+        os.nice(-boost)
+    except OSError as exc:
+        log.info("%s keeps its scheduling priority (%s); give it CAP_SYS_NICE to run ahead of API load", what, exc)
+
+
 def worker_main(spec: WorkerSpec, cmds: Connection, reports: Connection) -> None:
     """Process entry point (spawned by the server's run supervisor)."""
     logging.basicConfig(level=logging.INFO, format=f"%(asctime)s %(levelname)s run-worker[{spec.run_id}]: %(message)s")
     logging.getLogger("httpx").setLevel(logging.WARNING)
     os.umask(0o077)  # recordings are the operator's, not every local user's
+    raise_priority(spec.priority_boost, f"run worker {spec.run_id}")
     try:
         asyncio.run(RunWorker(spec, cmds, reports).main())
     except BaseException as exc:  # the worker itself failed: the rover must still stop

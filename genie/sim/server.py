@@ -273,7 +273,14 @@ def create_app(sim: Simulator) -> FastAPI:
         sc = load_scenario(Path(body["path"])) if "path" in body else parse_scenario(body["scenario"], "request")
         sim = S()
         await run_in_threadpool(sim.load, sc, None, None)
-        return {"message": "Scenario loaded", "scenario": sc.name}
+        if body.get("warm") is True:  # render once now, so the first frame a navigator asks for is quick
+            await run_in_threadpool(sim.warm)
+        return {"message": "Scenario loaded", "scenario": sc.name, "profile": sim.profile.name}
+
+    @app.get("/sim/commands")
+    async def sim_commands(since: float = Query(0.0)) -> dict:
+        """The last commands taken (wall time, linear, angular): for benchmarks and tests of stop paths."""
+        return {"commands": [c for c in list(S().command_log) if c[0] > since]}
 
     @app.post("/sim/teleport")
     async def sim_teleport(request: Request) -> dict:

@@ -15,6 +15,7 @@ from __future__ import annotations
 import base64
 import math
 import threading
+import time
 from collections import deque
 from dataclasses import dataclass, field
 from typing import Any
@@ -150,6 +151,8 @@ class Simulator:
 
     def __init__(self, scenario: Scenario, clock: SimClock | None = None, world: World | None = None) -> None:
         self.lock = threading.RLock()
+        #: (wall time, linear, angular) of the last commands taken, across scenario loads (GET /sim/commands)
+        self.command_log: deque[tuple[float, float, float]] = deque(maxlen=4000)
         self.load(scenario, clock, world)
 
     # -- setup ------------------------------------------------------------------------------------
@@ -388,6 +391,7 @@ class Simulator:
                 raise SdkError(400, f"Invalid command: lamp must be 0 or 1, got {lamp!r}")
             c = _Cmd(values["linear"], values["angular"], int(lamp))
             self.counters.commands_received += 1
+            self.command_log.append((time.time(), c.linear, c.angular))
             self.last_received_t = self.t
             if self.link_down():
                 raise SdkError(500, "Failed to send control command: rover link is down")

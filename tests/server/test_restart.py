@@ -128,6 +128,9 @@ def test_kill9_mid_run_then_restart_keeps_everything(tmp_path, record_property):
         interrupted = [e for e in events if e["kind"] == "interrupted"]
         assert len(interrupted) == 1, [e["kind"] for e in events]
         assert interrupted[0]["data"]["stop_sent"] is True
+        assert interrupted[0]["data"]["recording"] == "partial"  # the recording the run left is linked
+        assert run["has_recording"] is True
+        assert api.get(f"/api/runs/{run_id}/recording").status_code == 200
         assert interrupted[0]["id"] == max(after_by_id)
 
         ivs = api.get(f"/api/runs/{run_id}/interventions").json()
