@@ -603,6 +603,7 @@ class RunManager:
                 sup.pause("e-stop")
         ok = await stop_url_async(slot.url)
         if sup is not None:  # a command the loop was already sending may land after ours: stop again soon
+            sup.event("estop", {"stop_delivered": ok})
             task = asyncio.get_running_loop().create_task(self._second_stop(slot, sup))
             self._tasks.add(task)
             task.add_done_callback(self._tasks.discard)
@@ -610,8 +611,8 @@ class RunManager:
 
     async def _second_stop(self, slot: RoverSlot, sup: RunSupervisor) -> None:
         await asyncio.sleep(0.15)
-        ok = await stop_url_async(slot.url)
-        sup.event("estop", {"stop_delivered": ok})
+        if not await stop_url_async(slot.url):
+            sup.event("estop_repeat_failed", {"url": slot.url})
 
     def shutdown(self, timeout_s: float = 15.0) -> None:
         """Server going down: stop every run (each ends with a stop command) and flush the database."""

@@ -19,6 +19,7 @@ import math
 import os
 import queue
 import signal
+import sys
 import threading
 import time
 from dataclasses import dataclass, replace
@@ -163,6 +164,9 @@ class RunWorker:
                 with contextlib.suppress(RuntimeError):
                     loop.call_soon_threadsafe(self._server_gone)
                 return
+            if isinstance(msg, ch.Hold) and msg.reason == "e-stop":
+                # straight from this thread on a fresh connection: the loop may be busy with a frame
+                threading.Thread(target=stop_url, args=(self.spec.rover_url,), daemon=True).start()
             if isinstance(msg, ch.Teleop):  # stamped on arrival: the dead man measures from here
                 self.teleop = (max(-1.0, min(1.0, msg.linear)), max(-1.0, min(1.0, msg.angular)), time.monotonic())
                 continue
@@ -556,6 +560,7 @@ def worker_main(spec: WorkerSpec, cmds: Connection, reports: Connection) -> None
     logging.basicConfig(level=logging.INFO, format=f"%(asctime)s %(levelname)s run-worker[{spec.run_id}]: %(message)s")
     logging.getLogger("httpx").setLevel(logging.WARNING)
     os.umask(0o077)  # recordings are the operator's, not every local user's
+    sys.setswitchinterval(0.001)  # the directive thread (e-stop) gets its turn within a millisecond
     raise_priority(spec.priority_boost, f"run worker {spec.run_id}")
     try:
         asyncio.run(RunWorker(spec, cmds, reports).main())
