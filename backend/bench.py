@@ -140,8 +140,9 @@ def _estops(url: str, run_id: int, n: int, gap_s: float, out: Any) -> None:
             time.sleep(gap_s)
             t = time.time()
             r = c.post("/api/rovers/sim/estop")
-            sent.append((t, time.time(), r.status_code))
+            answered = time.time()
             time.sleep(0.5)
+            sent.append((t, answered, r.status_code, time.time()))  # the last: just before the resume
             c.post(f"/api/runs/{run_id}/resume")
     out.put(sent)
 
@@ -387,8 +388,17 @@ class _CommandLog:
     def rate(self, t0: float, t1: float) -> float:
         return sum(1 for t, _l, _a in self.log if t0 <= t < t1) / max(1e-9, t1 - t0)
 
-    def first_stop_after(self, t: float) -> float | None:
-        return next((u for u, lin, ang in self.log if u >= t and lin == 0.0 and ang == 0.0), None)
+    def held_from(self, t: float, until: float) -> float | None:
+        """When the rover took the first stop after ``t`` that no drive command followed before ``until``."""
+        held = None
+        for u, lin, ang in self.log:
+            if u < t or u > until:
+                continue
+            if lin != 0.0 or ang != 0.0:
+                held = None  # a drive command after a stop: that stop did not hold
+            elif held is None:
+                held = u
+        return held
 
 
 def _estop_phase(
@@ -396,7 +406,8 @@ def _estop_phase(
 ) -> dict:
     """Command rate to the rover in alternating windows without and with load (8 polling clients + 1 MiB
     YAML uploads back to back), then ``n`` e-stops under the same load: latency = e-stop request sent → the
-    rover has taken a stop. Alternating windows, because the navigator's own rate changes along the route."""
+    first stop the rover took after which it got no drive command until the run was resumed 0.5 s later.
+    Alternating windows, because the navigator's own rate changes along the route."""
     cmds = _CommandLog(srv.app.state.manager.rovers["sim"].url)
     stop, active = ctx.Event(), ctx.Event()
     up_q, poll_q, es_q = ctx.Queue(), ctx.Queue(), ctx.Queue()
@@ -437,10 +448,12 @@ def _estop_phase(
     idle_rates = [cmds.rate(*w) for w in idle]
     load_rates = [cmds.rate(*w) for w in loaded]
     idle_rate, load_rate = statistics.fmean(idle_rates), statistics.fmean(load_rates)
-    lat = []
-    for t_sent, _t_ans, _code in sent:
-        u = cmds.first_stop_after(t_sent)
-        if u is not None:
+    lat, never = [], 0
+    for t_sent, _t_ans, _code, t_resume in sent:
+        u = cmds.held_from(t_sent, t_resume)
+        if u is None:
+            never += 1
+        else:
             lat.append((u - t_sent) * 1e3)
     return {
         "windows_s": window_s,
@@ -450,8 +463,9 @@ def _estop_phase(
         "command_rate_ratio": round(load_rate / idle_rate, 3) if idle_rate else None,
         "estops": len(sent),
         "estop_http_errors": sum(1 for s in sent if s[2] != 200),
+        "estops_not_held": never,  #: e-stops after which the rover drove again before the resume
         "estop_to_stop": _summary(lat),
-        "estop_response": _summary([(b - a) * 1e3 for a, b, _c in sent]),
+        "estop_response": _summary([(b - a) * 1e3 for a, b, _c, _r in sent]),
         "uploads": {
             "n": len(uploads),
             "statuses": sorted({c for c, _ms in uploads}),

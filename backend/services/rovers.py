@@ -45,8 +45,11 @@ class RoverSlot:
         url = self.url
         if url is None:
             return False
+        from backend.services.rover_stop import client_options
+
         try:
-            return httpx.get(f"{url}/data", timeout=1.0).status_code < 500
+            with httpx.Client(**client_options(url, 1.0)) as c:
+                return c.get(f"{url}/data").status_code < 500
         except httpx.HTTPError:
             return False
 

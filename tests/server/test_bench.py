@@ -48,5 +48,6 @@ def test_small_server_bench(tmp_path):
     assert (tmp_path / "bench_server.png").is_file()
     e = r["estop"]  # every e-stop reached the rover as a stop, under uploads and polling, and the run drove
     assert e["estops"] == 4 and e["estop_http_errors"] == 0 and e["estop_to_stop"]["n"] == 4
+    assert e["estops_not_held"] == 0
     assert e["command_rate_idle_per_s"] > 0 and e["command_rate_under_load_per_s"] > 0
     assert e["uploads"]["n"] >= 1 and all(400 <= c < 500 or c == 201 for c in e["uploads"]["statuses"])
