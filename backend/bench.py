@@ -465,6 +465,7 @@ def _estop_phase(
         "estop_http_errors": sum(1 for s in sent if s[2] != 200),
         "estops_not_held": never,  #: e-stops after which the rover drove again before the resume
         "estop_to_stop": _summary(lat),
+        "estop_to_stop_ms": [round(v, 1) for v in lat],
         "estop_response": _summary([(b - a) * 1e3 for a, b, _c, _r in sent]),
         "uploads": {
             "n": len(uploads),

@@ -99,6 +99,10 @@ class NavigatorConfig:
     #: fires mid-mission stops it where it stands. None = off.
     command_refresh_s: float | None = 0.5
     command_hold_s: float = 1.0
+    #: with real time, perception and planning run beside the loop, which keeps deciding and sending at
+    #: ``tick_s`` on the newest plan and the odometry (a slow model then costs plan age, not command rate);
+    #: with a stepped clock they stay in the loop, so simulated time never depends on this machine's speed
+    perceive_concurrently: bool = True
     #: telemetry and frames are polled every other tick (the SDK has new telemetry at < 10 Hz and frames
     #: at 3–5 fps; asking for them every tick only loads the rover's link). Commands go out every tick.
     telemetry_poll_s: float = 0.15
@@ -340,6 +344,9 @@ class Navigator:
         if hasattr(self.model, "reset"):  # a model with memory between frames (classical) starts afresh
             self.model.reset()
         keeper: asyncio.Task | None = None
+        self._concurrent = self.cfg.perceive_concurrently and isinstance(self.clock, RealClock)
+        self._perception: asyncio.Task | None = None
+        self._newest_frame: Frame | None = None
         try:
             await self._setup()
             if self.cfg.command_refresh_s is not None and isinstance(self.clock, RealClock):
@@ -355,10 +362,11 @@ class Navigator:
         except Exception as exc:  # any bug or surprise still ends stopped
             r.status, r.message = "error", f"{type(exc).__name__}: {exc}"
         finally:
-            if keeper is not None:
-                keeper.cancel()
-                with contextlib.suppress(BaseException):
-                    await keeper
+            for task in (keeper, self._perception):
+                if task is not None:
+                    task.cancel()
+                    with contextlib.suppress(BaseException):
+                        await task
             await self._final_stop()
             r.elapsed_s = self.clock.now() - self.t0
             if self._cycle_ms:
@@ -465,8 +473,10 @@ class Navigator:
             if tick_start - self._frame_polled >= cfg.frame_poll_s:
                 self._frame_polled = tick_start
                 frame = await self._poll_frame()
-            if frame is not None:
+            if frame is not None and not self._concurrent:
                 await self._perceive(frame)
+            elif self._concurrent:
+                self._perceive_beside(frame)
             now = self.clock.now()
             if now - self.last_ok > cfg.link_timeout_s:
                 r.status, r.message = "lost_link", f"no answer from the rover for {now - self.last_ok:.1f} s"
@@ -648,6 +658,19 @@ class Navigator:
                     await asyncio.sleep(0.05)
 
     # -- perception + planning -----------------------------------------------------------------------
+
+    def _perceive_beside(self, frame: Frame | None) -> None:
+        """Concurrent mode: the newest frame waits for the perception task; a finished task's error is raised
+        here, in the loop, so it ends the run as any error does."""
+        if frame is not None:
+            self._newest_frame = frame
+        task = self._perception
+        if task is not None and task.done():
+            self._perception = None
+            task.result()
+        if self._perception is None and self._newest_frame is not None:
+            frame, self._newest_frame = self._newest_frame, None
+            self._perception = asyncio.create_task(self._perceive(frame))
 
     def _guard_cells(self) -> np.ndarray:
         g = self.cfg.bev_grid

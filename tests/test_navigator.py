@@ -623,14 +623,17 @@ def _gaps_while_driving(rover: FakeRover) -> list[float]:
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("refresh", [0.5, None])
-def test_slow_perception_never_leaves_the_rover_without_a_command_for_long(refresh):
+@pytest.mark.parametrize(("concurrent", "refresh"), [(False, None), (False, 0.5), (True, 0.5)])
+def test_slow_perception_never_leaves_the_rover_without_a_command_for_long(concurrent, refresh):
     from genie.navigator import RealClock
 
     clock = RealClock()
     rover = FakeRover(clock, checkpoints_enu=((0.0, 60.0),))  # type: ignore[arg-type]
-    cfg = NavigatorConfig(time_limit_s=6.0, command_refresh_s=refresh, command_hold_s=1.0)
-    nav = Navigator(rover, SlowGround(1.6), PROFILE, cfg, clock=clock)
+    cfg = NavigatorConfig(
+        time_limit_s=6.0, command_refresh_s=refresh, command_hold_s=1.0, perceive_concurrently=concurrent
+    )
+    model = SlowGround(1.6)
+    nav = Navigator(rover, model, PROFILE, cfg, clock=clock)
     r = run(nav)
     assert r.status == "timeout", r.message
     assert_ends_stopped(rover)
@@ -638,8 +641,13 @@ def test_slow_perception_never_leaves_the_rover_without_a_command_for_long(refre
     if refresh is None:  # the loop alone waits for the model: the rover goes without commands for > 1 s
         assert max(gaps) > 1.2, max(gaps)
         return
-    assert max(gaps) < 0.8, f"longest gap between commands {max(gaps):.2f} s"
-    assert r.commands_refreshed > 0
-    # a model slower than command_hold_s: the keeper's repeats end in stops, not in an old drive command
-    refreshed_stops = [c for c in rover.control_attempts if c[1] == 0.0 and c[2] == 0.0]
-    assert len(refreshed_stops) >= 2
+    if not concurrent:
+        assert max(gaps) < 0.8, f"longest gap between commands {max(gaps):.2f} s"
+        assert r.commands_refreshed > 0
+        # a model slower than command_hold_s: the keeper's repeats end in stops, not in an old drive command
+        assert len([c for c in rover.control_attempts if c[1] == 0.0 and c[2] == 0.0]) >= 2
+        return
+    # perception beside the loop: commands at the tick rate while the model works, planned on every frame
+    assert max(gaps) < 0.35, f"longest gap between commands {max(gaps):.2f} s"
+    assert r.commands_sent / r.elapsed_s > 6.0, (r.commands_sent, r.elapsed_s)
+    assert model.calls >= 3 and r.plans >= 2

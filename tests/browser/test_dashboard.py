@@ -374,3 +374,25 @@ def test_tablet_layout(browser, server: Server) -> None:
         assert box and box["y"] >= 0 and box["x"] + box["width"] <= 820
         screenshot(page, f"tablet_{view}")
     assert "e-stop" in page.inner_text(tid("shortcuts"))
+
+
+def test_api_docs_load_offline_from_this_server(page, server: Server) -> None:
+    """/api/docs is Swagger UI from this machine's files: every request stays on this origin, and it renders
+    the API (a CDN at run time would fail here, and would run its scripts where the page keeps the token)."""
+    foreign: list[str] = []
+
+    def route(r) -> None:  # r: playwright's Route
+        if r.request.url.startswith(server.base_url):
+            r.continue_()
+        else:
+            foreign.append(r.request.url)
+            r.abort()
+
+    page.route("**/*", route)
+    page.goto(f"{server.base_url}/api/docs")
+    page.wait_for_selector(".swagger-ui .info .title", timeout=UI_TIMEOUT_MS)
+    assert "GeNIE Mission Control" in page.inner_text(".swagger-ui .info .title")
+    page.wait_for_selector('[data-path="/api/rovers/{rover_id}/estop"]', timeout=UI_TIMEOUT_MS)
+    assert foreign == [], foreign
+    assert page.js_errors == []
+    screenshot(page, "api_docs")
