@@ -1,6 +1,7 @@
-"""Ground-truth traversability from the simulator (``/sim/groundtruth``): the upper bound in evaluation.
+"""Ground-truth traversability from the simulator (``/sim/groundtruth``): perfect perception in evaluation.
 
-A real run never has this; results with it are reported apart from the real perception's.
+A real run never has this; results with it are reported apart from the real perception's. It should be the
+upper bound of the navigator's score; on the bundled suite it is not yet (docs/evaluation.md).
 """
 
 from __future__ import annotations

@@ -98,7 +98,7 @@ def summarize(rows: list[dict]) -> list[dict]:
 def markdown(summary: list[dict], rows: list[dict]) -> str:
     cols = ["perception", "strategy", "control", "runs", "checkpoints", "score", "max_score", "normalized",
             "interventions", "collisions", "flips", "time_s", "completed"]  # fmt: skip
-    lines = ["# Mission suite", "", "Ground-truth perception is the simulator's label mask: an upper bound.", ""]
+    lines = ["# Mission suite", "", "Ground-truth perception is the simulator's label mask (perfect perception).", ""]
     lines += ["| " + " | ".join(cols) + " |", "|" + "---|" * len(cols)]
     lines += ["| " + " | ".join(str(s[c]) for c in cols) + " |" for s in summary]
     lines += ["", "## Runs", ""]
@@ -127,7 +127,7 @@ def plot(rows: list[dict], path: Path) -> None:
     ax.set_ylim(0, 1.35)  # room for the legend above the bars
     ax.set_yticks(np.linspace(0, 1, 6))
     ax.set_ylabel("normalized score")
-    ax.set_title("mission suite: normalized ERC score per scenario (ground truth = upper bound)", fontsize=9)
+    ax.set_title("mission suite: normalized ERC score per scenario (ground truth = perfect perception)", fontsize=9)
     ax.legend(fontsize=7, ncol=3, loc="upper center")
     fig.tight_layout()
     fig.savefig(path, dpi=110)

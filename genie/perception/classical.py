@@ -92,8 +92,7 @@ class ClassicalConfig:
     #: the crossing, and darker than ``crossing_dark`` × the walkway's lightness, is road beside it:
     #: worth at most this (an obstacle to the planner; 0.4 is the measured setting) while the stripes are
     #: seen under the robot, so a robot that turns on the crossing does not take the road for the way on;
-    #: 1 = off, the default: on the suite it won city_junctions and lost more on mini_city (eighth
-    #: session, docs/mission_suite.md)
+    #: 1 = off, the default: on the scenario suite it won city_junctions and lost more on mini_city
     crossing_road_value: float = 1.0
     crossing_dark: float = 0.6
     zebra_near: float = 0.3  # in this bottom fraction of the image the border may stand in for a stripe
