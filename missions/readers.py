@@ -79,6 +79,8 @@ _YAML_NODE_FOR = {
     SequenceStartEvent: yaml.SequenceNode,
     MappingStartEvent: yaml.MappingNode,
 }
+#: a mission longer than a day is a typo (1e308 would overflow every clock it meets)
+MAX_TIME_LIMIT_S = 86_400.0
 _NATIVE_KEYS = {"name", "description", "radius_m", "points", "rules", "time_limit_s", "scenario", "checkpoints"}
 _NATIVE_CP_KEYS = {"lat", "lon", "latitude", "longitude", "name", "id", "radius_m"}
 
@@ -545,8 +547,9 @@ def read_yaml(text: str, source: str = "<yaml>") -> Mission:
         kw["points"] = pts
     if data.get("time_limit_s") is not None:
         tl = _number(source, data["time_limit_s"], "time_limit_s", lines.get(("time_limit_s",)), "time_limit_s")
-        if tl <= 0:
-            raise MissionError(source, "must be > 0", lines.get(("time_limit_s",)), "time_limit_s")
+        if not 0 < tl <= MAX_TIME_LIMIT_S:
+            why = f"must be in (0, {MAX_TIME_LIMIT_S:g}] seconds, got {tl:g}"
+            raise MissionError(source, why, lines.get(("time_limit_s",)), "time_limit_s")
         kw["time_limit_s"] = tl
     points = []
     for i, c in enumerate(cps):

@@ -382,3 +382,14 @@ def test_checkpoint_cap_in_every_format(fmt):
 def test_csv_oversize_cell_is_a_mission_error():
     with pytest.raises(MissionError, match=r"c\.csv:2: not valid CSV"):
         parse_mission("1,2\n1," + "x" * 200_000 + "\n", "csv", "c.csv")
+
+
+@pytest.mark.parametrize("value", ["1e308", "0", "-5", "90000"])
+def test_time_limit_must_be_a_plausible_number_of_seconds(value):
+    def text(limit: str) -> str:
+        return f"name: x\ntime_limit_s: {limit}\ncheckpoints:\n  - {{lat: 51.5, lon: -0.17}}\n"
+
+    with pytest.raises(MissionError, match="time_limit_s"):
+        parse_mission(text(value), "yaml", "t.yaml")
+    ok = parse_mission(text("1800"), "yaml", "t.yaml")
+    assert ok.time_limit_s == 1800
