@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import contextlib
+
 from fastapi import APIRouter, HTTPException, status
 from sqlmodel import select
 
@@ -34,15 +36,22 @@ def start_intervention(run_id: int, body: InterventionCreate, s: SessionDep, man
     iv = Intervention(
         run_id=run_id, reason=body.reason.strip(), who=body.who.strip(), requested_by_robot=sup.robot_request_pending
     )
-    s.add(iv)
-    s.flush()
     try:
-        sup.start_intervention(int(iv.id))  # type: ignore[arg-type]
+        sup.check_intervention_possible()
     except RunStateError as exc:
-        s.rollback()
         raise HTTPException(409, str(exc)) from None
+    # stored first: once the supervisor announces the intervention (live socket, status), reading it back
+    # must find it
+    s.add(iv)
     s.commit()
     s.refresh(iv)
+    try:
+        sup.start_intervention(int(iv.id))  # type: ignore[arg-type]
+    except RunStateError as exc:  # the run ended in between: the record says so
+        iv.ended_at, iv.note = utcnow(), f"refused: {exc}"
+        s.add(iv)
+        s.commit()
+        raise HTTPException(409, str(exc)) from None
     sup.event("intervention_start", {"id": iv.id, "reason": iv.reason, "who": iv.who})
     return InterventionOut.model_validate(iv)
 
@@ -54,16 +63,15 @@ def end_intervention(run_id: int, body: InterventionEnd, s: SessionDep, manager:
     iv = s.exec(select(Intervention).where(Intervention.run_id == run_id, Intervention.ended_at == None)).first()  # noqa: E711
     if iv is None:
         raise HTTPException(409, f"run {run_id} has no active intervention")
-    if sup is not None:
-        try:
-            sup.end_intervention()
-        except RunStateError as exc:
-            raise HTTPException(409, str(exc)) from None
+    if sup is not None and sup.intervention_id is None:
+        raise HTTPException(409, "no intervention is active")
     iv.ended_at, iv.note = utcnow(), body.note.strip()
     s.add(iv)
-    s.commit()
+    s.commit()  # stored before the supervisor announces the end (see start_intervention)
     s.refresh(iv)
     if sup is not None:
+        with contextlib.suppress(RunStateError):  # ended meanwhile by the run's own end
+            sup.end_intervention()
         sup.event("intervention_end", {"id": iv.id, "note": iv.note})
     return InterventionOut.model_validate(iv)
 

@@ -254,11 +254,14 @@ class RunSupervisor:
         self._stop_requested = True
         self._send(ch.Cancel())
 
-    def start_intervention(self, intervention_id: int) -> None:
+    def check_intervention_possible(self) -> None:
         if self.status not in ("running", "paused", "starting"):
             raise RunStateError(f"run {self.run_id} is {self.status}: no intervention possible")
         if self.intervention_id is not None:
             raise RunStateError("an intervention is already active")
+
+    def start_intervention(self, intervention_id: int) -> None:
+        self.check_intervention_possible()
         self.intervention_id = intervention_id
         self.interventions += 1
         self.iv_seq += 1
