@@ -302,6 +302,7 @@ class Navigator:
         self.map: LocalMap | None = None
         self.result = RunResult()
         self._cancel = asyncio.Event()
+        self._send_lock = asyncio.Lock()  #: one command on the wire at a time (the loop, the keeper, stop_now)
         self._guard_box = self._guard_cells()
         self._far_cells = self._beyond_view_cells()
         self.targets: list[Target] = []
@@ -392,7 +393,6 @@ class Navigator:
         self.cmd = STOP
         self.last_sent: Command | None = None
         self.last_sent_t = self.cmd_decided_t = self.clock.now()
-        self._send_lock = asyncio.Lock()
         self.rec: dict | None = None
         self.subgoal: tuple[float, float] | None = None
         self.subgoal_until = 0.0
@@ -601,21 +601,24 @@ class Navigator:
         self.cmd_decided_t = self.clock.now()
         self.response.sent(self.clock.now(), cmd.angular)
         self.loc.command_hint(cmd.linear, cmd.angular)
-        async with self._send_lock:  # one command on the wire at a time: the rover sees them in order
-            await self._io(self.rover.control(cmd.linear, cmd.angular, self.cfg.lamp), proves_alive=False)
-            self.last_sent_t = self.clock.now()
+        await self._transmit(cmd)
         self.result.commands_sent += 1
         self.last_sent = cmd
+
+    async def _transmit(self, cmd: Command, unless_sent_within_s: float | None = None) -> bool:
+        """Put one command on the rover link, one at a time so the rover sees them in order; with
+        ``unless_sent_within_s``, only if no other command went out that recently. True when sent."""
+        async with self._send_lock:
+            if unless_sent_within_s is not None and self.clock.now() - self.last_sent_t < unless_sent_within_s:
+                return False
+            await self._io(self.rover.control(cmd.linear, cmd.angular, self.cfg.lamp), proves_alive=False)
+            self.last_sent_t = self.clock.now()
+        return True
 
     async def stop_now(self) -> None:
         """A stop on the rover link at once, after any command already on the wire (an e-stop from outside
         the loop; :meth:`hold` keeps the stops coming)."""
-        lock = getattr(self, "_send_lock", None)
-        if lock is None:  # not driving yet: the loop's first command is a stop while held
-            return
-        async with lock:
-            await self._io(self.rover.control(0.0, 0.0, self.cfg.lamp), proves_alive=False)
-            self.last_sent_t = self.clock.now()
+        await self._transmit(STOP)
         self.last_sent = STOP
 
     async def _keep_commands(self, period_s: float) -> None:
@@ -629,11 +632,8 @@ class Navigator:
             moving = last.linear != 0.0 or last.angular != 0.0
             stale = moving and now - self.cmd_decided_t > self.cfg.command_hold_s
             cmd = Command(0.0, 0.0, "refresh: no fresh command") if stale else last
-            async with self._send_lock:
-                if self.clock.now() - self.last_sent_t < period_s:
-                    continue  # the loop sent one meanwhile
-                await self._io(self.rover.control(cmd.linear, cmd.angular, self.cfg.lamp), proves_alive=False)
-                self.last_sent_t = self.clock.now()
+            if not await self._transmit(cmd, unless_sent_within_s=period_s):
+                continue  # the loop sent one meanwhile
             self.result.commands_refreshed += 1
             if stale:
                 self.last_sent = cmd
