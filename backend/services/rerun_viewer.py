@@ -39,14 +39,6 @@ class RerunViewer:
     def running(self) -> bool:
         return self.grpc_url is not None
 
-    def attach(self, recorder: Any, run_id: int) -> None:
-        """Add the live gRPC sink to a run's recorder (its file sink stays)."""
-        if not self.running or getattr(recorder, "rec", None) is None:
-            return
-        import rerun as rr
-
-        recorder.rec.set_sinks(rr.FileSink(str(recorder.path)), rr.GrpcSink(self.grpc_url))
-
     def web_url(self, host: str) -> str | None:
         if not self.running:
             return None
@@ -62,3 +54,13 @@ class RerunViewer:
         if not self.running:
             return None
         return f"http://{host}:{self.web_port}/?url={quote(rrd_url, safe='')}"
+
+
+def stream_live(recorder: Any, grpc_url: str | None) -> None:
+    """Add the viewer's gRPC sink to a run's recorder, its file sink kept (called in the run's worker, which
+    reaches the viewer by URL). A recorder without rerun-sdk, or no viewer, stays as it is."""
+    if not grpc_url or getattr(recorder, "rec", None) is None:
+        return
+    import rerun as rr
+
+    recorder.rec.set_sinks(rr.FileSink(str(recorder.path)), rr.GrpcSink(grpc_url))

@@ -30,12 +30,13 @@ import numpy as np
 
 from backend.services import run_channel as ch
 from backend.services.overlays import FRAME_BEV, FRAME_CAMERA, bev_jpeg, camera_jpeg, plan_message
-from backend.services.rover_stop import stop_url
+from backend.services.rerun_viewer import stream_live
 from genie.control import Command, ControlConfig
 from genie.geo import LocalFrame
 from genie.navigator import CycleInfo, Navigator, NavigatorConfig, RunResult, Target
 from genie.planning import PlannerConfig
 from genie.robots import RobotProfile
+from genie.rover.stop import stop_url
 from missions import Mission
 
 log = logging.getLogger("genie.run_worker")
@@ -344,11 +345,8 @@ class RunWorker:
         if self.spec.recording_path is None:
             return None
         rec = make_recorder(self.spec.recording_path, projector)
-        if self.spec.rerun_grpc_url and getattr(rec, "rec", None) is not None:
-            with contextlib.suppress(Exception):
-                import rerun as rr
-
-                rec.rec.set_sinks(rr.FileSink(str(rec.path)), rr.GrpcSink(self.spec.rerun_grpc_url))
+        with contextlib.suppress(Exception):  # a viewer that cannot be reached must not stop the run
+            stream_live(rec, self.spec.rerun_grpc_url)
         return rec
 
     async def _link_lost(self, result: RunResult) -> None:
@@ -403,7 +401,7 @@ class RunWorker:
             with contextlib.suppress(Exception):
                 self.recorder.event({**ev, "t": t})
         data = {k: v for k, v in ev.items() if k not in ("t", "event")}
-        self.event(ev.get("event", "?"), _plain_dict(data), t=t)
+        self.event(ev.get("event", "?"), _plain(data), t=t)
 
     def _on_cycle(self, info: CycleInfo) -> None:
         """Per perception cycle: reports and the media hand-off; nothing here waits."""
@@ -522,10 +520,11 @@ class RunWorker:
                 }
             else:
                 msg["gps"] = None
-        return _plain_dict(msg)
+        return _plain(msg)
 
 
 def _plain(o: Any) -> Any:
+    """JSON-ready data (numpy scalars and arrays become numbers and lists) before it crosses the pipe."""
     if isinstance(o, np.generic):
         return o.item()
     if isinstance(o, np.ndarray):
@@ -537,11 +536,6 @@ def _plain(o: Any) -> Any:
     if o is None or isinstance(o, str | int | float | bool):
         return o
     return str(o)
-
-
-def _plain_dict(d: dict) -> dict:
-    """JSON-ready data (numpy scalars and arrays become numbers and lists) before it crosses the pipe."""
-    return _plain(d)
 
 
 def raise_priority(boost: int, what: str) -> None:
