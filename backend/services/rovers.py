@@ -45,7 +45,7 @@ class RoverSlot:
         url = self.url
         if url is None:
             return False
-        from backend.services.rover_stop import client_options
+        from genie.rover.stop import client_options
 
         try:
             with httpx.Client(**client_options(url, 1.0)) as c:
@@ -55,7 +55,7 @@ class RoverSlot:
 
     def stop_now(self, timeout_s: float = 2.0) -> bool:
         """Send a stop straight away on a fresh connection (e-stop, restart); True when the rover took it."""
-        from backend.services.rover_stop import stop_url
+        from genie.rover.stop import stop_url
 
         return stop_url(self.url, timeout_s)
 

@@ -34,10 +34,10 @@ from backend.db import session_scope
 from backend.models import ACTIVE_STATUSES, CheckpointEvent, Intervention, Run, RunEvent, utcnow
 from backend.services import run_channel as ch
 from backend.services.live import LiveHub
-from backend.services.rover_stop import stop_url_async
 from backend.services.rovers import Prepared, RoverSlot
 from backend.services.run_worker import WorkerSpec, worker_main
 from backend.services.scoring import run_score
+from genie.rover.stop import stop_url_async
 from missions import Mission
 
 log = logging.getLogger(__name__)

@@ -18,6 +18,7 @@ from collections.abc import Callable, Iterable
 import httpx
 
 from genie.navigator import Navigator, RunResult
+from genie.rover.stop import STOP, client_options
 
 #: The signals a supervisor or a terminal sends to end a process.
 STOP_SIGNALS: tuple[int, ...] = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
@@ -130,8 +131,8 @@ async def confirm_stop(url: str, timeout_s: float = 3.0, tries: int = 3) -> tupl
         if attempt:
             await asyncio.sleep(0.2)
         try:
-            async with httpx.AsyncClient(base_url=url, timeout=timeout_s) as http:
-                r = await http.post("/control", json={"command": {"linear": 0.0, "angular": 0.0}})
+            async with httpx.AsyncClient(base_url=url, **client_options(url, timeout_s)) as http:
+                r = await http.post("/control", json=STOP)
         except httpx.HTTPError as exc:
             detail = f"{type(exc).__name__}: {exc}" if str(exc) else type(exc).__name__
             continue

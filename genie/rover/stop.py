@@ -1,4 +1,5 @@
-"""A stop command to an SDK URL on a fresh connection (e-stop, restart clean-up; no run loop involved).
+"""A stop command to an SDK URL on a fresh connection (e-stop, restart clean-up, a signal's last stop; no
+navigator involved).
 
 Each call opens its own connection, so a wedged pooled one can never hold a stop back. The client is made
 without TLS set-up for plain ``http://`` rovers: building the default TLS context costs ~100 ms of CPU, which
@@ -11,7 +12,7 @@ from typing import Any
 
 import httpx
 
-STOP = {"command": {"linear": 0, "angular": 0}}
+STOP = {"command": {"linear": 0.0, "angular": 0.0}}  #: the lamp left out: the SDK keeps it as it is
 
 
 def client_options(url: str, timeout_s: float) -> dict[str, Any]:
