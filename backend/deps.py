@@ -13,6 +13,9 @@ from sqlmodel import Session
 from backend.services.run_manager import RunManager
 from backend.settings import Settings
 
+MISSING_TOKEN = "missing bearer token (Authorization: Bearer <GENIE_TOKEN>)"
+WRONG_TOKEN = "wrong token"
+
 _bearer = HTTPBearer(auto_error=False, description="GENIE_TOKEN (printed by `genie serve`)")
 
 
@@ -36,13 +39,9 @@ def token_ok(app_token: str, given: str | None) -> bool:
 def require_token(request: Request, creds: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]) -> None:
     """Mutating routes: 401 without a bearer token, 403 with a wrong one."""
     if creds is None or creds.scheme.lower() != "bearer" or not creds.credentials:
-        raise HTTPException(
-            status.HTTP_401_UNAUTHORIZED,
-            "missing bearer token (Authorization: Bearer <GENIE_TOKEN>)",
-            headers={"WWW-Authenticate": "Bearer"},
-        )
+        raise HTTPException(status.HTTP_401_UNAUTHORIZED, MISSING_TOKEN, headers={"WWW-Authenticate": "Bearer"})
     if not token_ok(request.app.state.token, creds.credentials):
-        raise HTTPException(status.HTTP_403_FORBIDDEN, "wrong token")
+        raise HTTPException(status.HTTP_403_FORBIDDEN, WRONG_TOKEN)
 
 
 def require_read(request: Request, creds: Annotated[HTTPAuthorizationCredentials | None, Depends(_bearer)]) -> None:

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 from starlette.types import ASGIApp, Receive, Scope, Send
 
-from backend.deps import token_ok
+from backend.deps import MISSING_TOKEN, WRONG_TOKEN, token_ok
 
 MUTATING = frozenset({"POST", "PUT", "PATCH", "DELETE"})
 
@@ -79,13 +79,9 @@ class RequestGuard:
         given = auth[7:].strip() if auth.lower().startswith("bearer ") else None
         if scope.get("method") in MUTATING:
             if not given:
-                return (
-                    401,
-                    "missing bearer token (Authorization: Bearer <GENIE_TOKEN>)",
-                    {"www-authenticate": "Bearer"},
-                )
+                return 401, MISSING_TOKEN, {"www-authenticate": "Bearer"}
             if not token_ok(self.token, given):
-                return 403, "wrong token", {}
+                return 403, WRONG_TOKEN, {}
             return None
         if given and token_ok(self.token, given):
             return None
