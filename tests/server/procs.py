@@ -116,6 +116,17 @@ def start_sim(port: int, scenario: str | Path, log_path: Path) -> Proc:
     return p
 
 
+def sdk_server_env(rover_url: str, data_dir: Path, token: str) -> dict:
+    """``genie serve`` settings for driving one SDK rover (as rover ``real``): no demo mission, no viewer."""
+    return {
+        "GENIE_ROVER_URL": rover_url,
+        "GENIE_DATA_DIR": str(data_dir),
+        "GENIE_TOKEN": token,
+        "GENIE_RERUN": "false",
+        "GENIE_DEMO_MISSION": "",
+    }
+
+
 def start_server(port: int, log_path: Path, env: dict) -> Proc:
     """``genie serve --port P`` with ``GENIE_*`` settings from ``env``; waits until /api/health answers."""
     args = [sys.executable, "-m", "genie.cli", "serve", "--port", str(port)]

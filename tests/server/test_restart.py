@@ -16,7 +16,16 @@ from pathlib import Path
 import httpx
 import pytest
 
-from tests.server.procs import REPO, Proc, free_port, scenario_without_watchdog, start_server, start_sim, wait_for
+from tests.server.procs import (
+    REPO,
+    Proc,
+    free_port,
+    scenario_without_watchdog,
+    sdk_server_env,
+    start_server,
+    start_sim,
+    wait_for,
+)
 
 pytestmark = pytest.mark.slow
 
@@ -40,13 +49,7 @@ def test_kill9_mid_run_then_restart_keeps_everything(tmp_path, record_property):
     data_dir = tmp_path / "data"
     sim = start_sim(free_port(), scenario_without_watchdog(tmp_path), tmp_path / "sim.log")
     port = free_port()
-    env = {
-        "GENIE_ROVER_URL": sim.url,
-        "GENIE_DATA_DIR": str(data_dir),
-        "GENIE_TOKEN": TOKEN,
-        "GENIE_RERUN": "false",
-        "GENIE_DEMO_MISSION": "",
-    }
+    env = sdk_server_env(sim.url, data_dir, TOKEN)
     srv = start_server(port, tmp_path / "serve1.log", env)
     srv2: Proc | None = None
     try:

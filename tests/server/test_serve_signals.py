@@ -14,7 +14,15 @@ import time
 import httpx
 import pytest
 
-from tests.server.procs import REPO, free_port, scenario_without_watchdog, start_server, start_sim, wait_for
+from tests.server.procs import (
+    REPO,
+    free_port,
+    scenario_without_watchdog,
+    sdk_server_env,
+    start_server,
+    start_sim,
+    wait_for,
+)
 
 pytestmark = pytest.mark.slow
 
@@ -26,13 +34,7 @@ AUTH = {"Authorization": f"Bearer {TOKEN}"}
 def test_a_signal_to_the_server_mid_run_ends_in_a_stop(tmp_path, sig):
     sim = start_sim(free_port(), scenario_without_watchdog(tmp_path), tmp_path / "sim.log")
     data_dir = tmp_path / "data"
-    env = {
-        "GENIE_ROVER_URL": sim.url,
-        "GENIE_DATA_DIR": str(data_dir),
-        "GENIE_TOKEN": TOKEN,
-        "GENIE_RERUN": "false",
-        "GENIE_DEMO_MISSION": "",
-    }
+    env = sdk_server_env(sim.url, data_dir, TOKEN)
     srv = start_server(free_port(), tmp_path / "serve.log", env)
     try:
         api = httpx.Client(base_url=srv.url, timeout=30)
