@@ -11,7 +11,7 @@ from sqlmodel import Session, func, select
 from backend.models import ACTIVE_STATUSES, Intervention, Mission, Run
 from backend.schemas import MissionOut, RunOut, ScoreOut
 from backend.services.run_manager import RunManager
-from genie.geo import LocalFrame
+from genie.geometry.geo import LocalFrame
 
 
 @lru_cache(maxsize=64)

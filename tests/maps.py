@@ -6,7 +6,7 @@ import math
 
 import numpy as np
 
-from genie.grid import GridSpec
+from genie.geometry.grid import GridSpec
 
 GRID = GridSpec()
 ROAD = 0.95

@@ -8,10 +8,10 @@ import numpy as np
 import pytest
 from scipy.ndimage import binary_dilation
 
-from genie.bev import BevProjector, ground_points
-from genie.camera import FisheyeCamera, PinholeCamera
-from genie.grid import GridSpec
-from genie.mount import CameraMount
+from genie.geometry.bev import BevProjector, ground_points
+from genie.geometry.camera import FisheyeCamera, PinholeCamera
+from genie.geometry.grid import GridSpec
+from genie.geometry.mount import CameraMount
 
 MOUNT = CameraMount(height_m=0.5, pitch_rad=math.radians(20))
 PINHOLE = PinholeCamera(640, 480, fx=320.0, fy=320.0, cx=319.5, cy=239.5)
@@ -19,7 +19,7 @@ FISHEYE = FisheyeCamera(1024, 576, fx=470.0, fy=470.0, cx=511.5, cy=287.5, k=(0.
 
 
 def ground_hits_independently(camera, mount) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Ray–plane intersection written out again, not through genie.bev: (x_right, y_forward, hit)."""
+    """Ray–plane intersection written out again, not through genie.geometry.bev: (x_right, y_forward, hit)."""
     rays = camera.rays()
     R = mount.rotation_robot_from_camera()
     d = np.einsum("ij,hwj->hwi", R, np.nan_to_num(rays))

@@ -10,8 +10,8 @@ import numpy as np
 import pytest
 
 from genie import cli
-from genie.calibration import MIN_IMAGES, calibrate_checkerboard
-from genie.camera import CameraModel, FisheyeCamera, PinholeCamera, load_camera
+from genie.geometry.calibration import MIN_IMAGES, calibrate_checkerboard
+from genie.geometry.camera import CameraModel, FisheyeCamera, PinholeCamera, load_camera
 
 BOARD = (9, 6)  # inner corners
 SQUARE_M = 0.03

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 import yaml
 
-from genie.camera import (
+from genie.geometry.camera import (
     CalibrationError,
     CameraModel,
     FisheyeCamera,
@@ -20,7 +20,7 @@ from genie.camera import (
     RayTableCamera,
     load_camera,
 )
-from genie.mount import CameraMount
+from genie.geometry.mount import CameraMount
 
 RNG = np.random.default_rng(1234)
 

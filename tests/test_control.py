@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from genie.control import (
+from genie.navigation.control import (
     ContinuousController,
     ControlConfig,
     StopAndGoController,

@@ -1,4 +1,4 @@
-"""genie.geo against published geodesy reference values, plus round trips and conventions."""
+"""genie.geometry.geo against published geodesy reference values, plus round trips and conventions."""
 
 from __future__ import annotations
 

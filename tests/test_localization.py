@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from genie.geo import LocalFrame, wrap_pi
-from genie.localization import Localizer, OdometryConfig
+from genie.geometry.geo import LocalFrame, wrap_pi
+from genie.navigation.localization import Localizer, OdometryConfig
 from genie.rover.base import Telemetry
 from genie.sim.scenarios import parse_scenario
 from genie.sim.simulator import Simulator

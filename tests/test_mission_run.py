@@ -10,9 +10,9 @@ import httpx
 import pytest
 
 from genie.cli import main
-from genie.control import ControlConfig
 from genie.evaluation.simclock import SimStepClock
-from genie.navigator import Navigator, NavigatorConfig
+from genie.navigation import Navigator, NavigatorConfig
+from genie.navigation.control.commands import ControlConfig
 from genie.rover import EarthRoverClient
 from genie.sim.server import ServerThread
 from tests.sim_helpers import exact_sim, flat_world

@@ -23,7 +23,7 @@ from typing import Any
 import pytest
 
 from genie.evaluation.signal_stop import SignalStop, confirm_stop
-from genie.navigator import RunResult
+from genie.navigation import RunResult
 from genie.sim.mission import SdkError
 from genie.sim.server import ServerThread
 from tests.sim_helpers import exact_sim, flat_world
@@ -248,7 +248,7 @@ def test_sigterm_on_the_built_in_simulator_ends_stopped(tmp_path: Path):
 
 
 class StandInNavigator:
-    """The part of :class:`~genie.navigator.Navigator` that SignalStop uses: ``cancel``, ``run``, ``result``."""
+    """The part of :class:`~genie.navigation.Navigator` that SignalStop uses: ``cancel``, ``run``, ``result``."""
 
     def __init__(self, deaf: bool = False, stop_s: float = 0.0) -> None:
         self.deaf = deaf  #: stuck in one long step: only a task cancel gets it out

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from genie.camera import CalibrationError, PinholeCamera
-from genie.mount import CameraMount
+from genie.geometry.camera import CalibrationError, PinholeCamera
+from genie.geometry.mount import CameraMount
 
 CAM = PinholeCamera(640, 480, 500.0, 500.0, 319.5, 239.5)
 

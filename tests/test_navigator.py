@@ -9,9 +9,9 @@ import math
 import numpy as np
 import pytest
 
-from genie.geo import LocalFrame
-from genie.navigator import Navigator, NavigatorConfig, Target
-from genie.robots import get_profile
+from genie.geometry.geo import LocalFrame
+from genie.geometry.robots import get_profile
+from genie.navigation import Navigator, NavigatorConfig, Target
 from genie.rover.base import (
     Checkpoint,
     CheckpointList,
@@ -160,7 +160,7 @@ class FakeRover:
 def make(model=None, rover_kw=None, **cfg) -> tuple[Navigator, FakeRover, FakeClock]:
     clock = FakeClock()
     rover = FakeRover(clock, **(rover_kw or {}))
-    config = NavigatorConfig(**{"time_limit_s": 120.0, **cfg})
+    config = NavigatorConfig(time_limit_s=120.0).with_overrides(cfg)
     nav = Navigator(rover, model or OpenGround(), PROFILE, config, clock=clock)
     return nav, rover, clock
 
@@ -266,7 +266,7 @@ def test_stale_frames_hold_then_end_stopped():
     rover.freeze_frames_after = 4.0
     r = run(nav)
     assert r.status == "stale_frames"
-    held = [c for c in rover.controls if 4.0 + nav.cfg.stale_frame_stop_s + 0.3 < c[0]]
+    held = [c for c in rover.controls if 4.0 + nav.cfg.exits.stale_frame_stop_s + 0.3 < c[0]]
     assert held and all(c[1:] == (0.0, 0.0) for c in held)  # held still while frames were stale
     assert_ends_stopped(rover)
 
@@ -361,7 +361,7 @@ def test_hold_sends_stops_and_release_drives_again():
 
 def test_hold_with_override_passes_teleop_through_and_falls_back_to_stop():
     nav, rover, clock = make(rover_kw={"checkpoints_enu": ((0.0, 80.0),)})
-    from genie.control import Command
+    from genie.navigation.control.commands import Command
 
     teleop: list[Command | None] = [Command(0.3, 0.5, "teleop")]
 
@@ -420,7 +420,7 @@ def test_a_failing_cycle_hook_does_not_end_the_run():
 def _walled_run(route_enabled: bool):
     """Checkpoint 30 m north behind a remembered wall (dead ends) from x = -30 to 10 m: the way round is
     past its east end, out of the BEV planner's ±4 m view from the straight line."""
-    from genie.route_planner import RouteConfig
+    from genie.navigation.mapping.route import RouteConfig
 
     nav, rover, _ = make(
         rover_kw={"checkpoints_enu": ((0.0, 30.0),)},
@@ -519,7 +519,7 @@ class PinnedRover(FakeRover):
 def test_a_robot_pinned_against_a_post_backs_off_before_it_turns(backoff_m):
     clock = FakeClock()
     rover = PinnedRover(clock, checkpoints_enu=((0.0, -10.0),))  # behind: it turns in place first
-    cfg = NavigatorConfig(time_limit_s=120.0, backoff_m=backoff_m)
+    cfg = NavigatorConfig(time_limit_s=120.0).with_overrides({"backoff_m": backoff_m})
     res = run(Navigator(rover, OpenGround(), PROFILE, cfg, clock=clock))
     stalls = [e for e in res.events if e["event"] == "stall"]
     if backoff_m == 0.0:  # no back-off: every turn is refused, the robot never leaves the post
@@ -549,7 +549,7 @@ class EdgeAhead:
 
 @pytest.mark.parametrize("mode", ["stop-and-go", "continuous"])
 def test_under_the_collision_guard_the_robot_may_turn_toward_the_open_way_but_not_drive(mode):
-    from genie.control import ControlConfig
+    from genie.navigation.control.commands import ControlConfig
 
     clock = FakeClock()
     rover = FakeRover(clock, checkpoints_enu=((-6.0, 12.0),))
@@ -625,7 +625,7 @@ def _gaps_while_driving(rover: FakeRover) -> list[float]:
 @pytest.mark.slow
 @pytest.mark.parametrize(("concurrent", "refresh"), [(False, None), (False, 0.5), (True, 0.5)])
 def test_slow_perception_never_leaves_the_rover_without_a_command_for_long(concurrent, refresh):
-    from genie.navigator import RealClock
+    from genie.navigation import RealClock
 
     clock = RealClock()
     rover = FakeRover(clock, checkpoints_enu=((0.0, 60.0),))  # type: ignore[arg-type]

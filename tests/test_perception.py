@@ -343,9 +343,9 @@ def test_classical_night_beam_rim_is_unknown_so_the_path_ahead_stays_open():
 
     import cv2
 
-    from genie.navigator import NavigatorConfig
+    from genie.geometry.robots import get_profile
+    from genie.navigation import NavigatorConfig
     from genie.planning import Planner
-    from genie.robots import get_profile
     from genie.sim.effects import FrameMotion
     from genie.sim.scenarios import bundled, load_scenario
     from genie.sim.simulator import Simulator

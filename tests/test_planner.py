@@ -8,7 +8,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from genie.grid import GridSpec
+from genie.geometry.grid import GridSpec
 from genie.planning import Planner, PlannerConfig
 from genie.planning import bank as bank_module
 from genie.planning.bank import bearing_rad

@@ -9,10 +9,10 @@ import cv2
 import numpy as np
 import pytest
 
-from genie.bev import BevProjector
-from genie.camera import PinholeCamera
-from genie.grid import GridSpec
-from genie.mount import CameraMount
+from genie.geometry.bev import BevProjector
+from genie.geometry.camera import PinholeCamera
+from genie.geometry.grid import GridSpec
+from genie.geometry.mount import CameraMount
 from genie.perception import logits_to_traversability
 from genie.planning import Planner
 from tests.real_data import (

@@ -6,11 +6,14 @@ import math
 
 import numpy as np
 
-from genie.grid import GridSpec
-from genie.localization import Pose
-from genie.navigator import path_length, prefer_full_branch
+from genie.geometry.grid import GridSpec
+from genie.navigation import path_length, prefer_full_branch
+from genie.navigation.behaviors import Escalation
+from genie.navigation.config import RecoveryConfig
+from genie.navigation.localization import Pose
+from genie.navigation.mapping import LocalMap
+from genie.navigation.stuck import StuckDetector
 from genie.planning import Planner, PlannerConfig
-from genie.recovery import LocalMap, RecoveryConfig, RecoveryPlanner, StuckDetector
 
 
 def pose(x=0.0, y=0.0, yaw=math.pi / 2) -> Pose:
@@ -34,7 +37,7 @@ def test_stuck_detector_reasons():
 
 
 def test_escalation_at_one_place_and_reset_elsewhere():
-    r = RecoveryPlanner(RecoveryConfig(max_attempts=4))
+    r = Escalation(RecoveryConfig(max_attempts=4))
     seq = [r.next_behaviour(0.0, 0.0, "no_path") for _ in range(5)]
     assert seq == ["scan", "backtrack", "branch", "backtrack", "intervention"]
     assert r.next_behaviour(50.0, 0.0, "no_path") == "scan"  # somewhere else: start over

@@ -9,7 +9,7 @@ import cv2
 import numpy as np
 import pytest
 
-from genie.grid import GridSpec
+from genie.geometry.grid import GridSpec
 from genie.planning import synthetic as syn
 from genie.planning.reference import ReferencePlan, ReferencePlanner, build_reference_bank
 from tests.real_data import STRETCH_SKIP, shared_fixtures, stretch_bev_raw

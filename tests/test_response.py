@@ -6,9 +6,9 @@ from __future__ import annotations
 import math
 from dataclasses import replace
 
-from genie.control import ControlConfig, turn_command
-from genie.geo import wrap_pi
-from genie.response import CommandResponse, ResponseConfig
+from genie.geometry.geo import wrap_pi
+from genie.navigation.control.commands import ControlConfig, turn_command
+from genie.navigation.turn_response import CommandResponse, ResponseConfig
 
 
 class DelayedTurner:

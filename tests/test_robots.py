@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from genie.camera import FisheyeCamera
-from genie.robots import ROBOT_PROFILES, fisheye_from_fov, get_profile
+from genie.geometry.camera import FisheyeCamera
+from genie.geometry.robots import ROBOT_PROFILES, fisheye_from_fov, get_profile
 
 
 def angle_deg(a: np.ndarray, b: np.ndarray) -> float:

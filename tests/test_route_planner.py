@@ -7,8 +7,8 @@ import math
 
 import numpy as np
 
-from genie.recovery import LocalMap
-from genie.route_planner import Route, RouteConfig, RoutePlanner
+from genie.navigation.mapping.local_map import LocalMap
+from genie.navigation.mapping.route import Route, RouteConfig, RoutePlanner
 
 
 def paint(

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from genie.geo import LocalFrame
-from genie.robots import get_profile
+from genie.geometry.geo import LocalFrame
+from genie.geometry.robots import get_profile
 from genie.sim import materials as M
 from genie.sim.clock import SimClock
 from genie.sim.dynamics import Dynamics, RobotState

@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
-from genie.robots import get_profile
+from genie.geometry.robots import get_profile
 from genie.sim import materials as M
 from genie.sim.effects import Effects, FrameMotion
 from genie.sim.environment import Environment

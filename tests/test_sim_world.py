@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from genie.robots import get_profile
+from genie.geometry.robots import get_profile
 from genie.sim import materials as M
 from genie.sim.environment import Environment
 from genie.sim.groundtruth import groundtruth_bev, traversability_mask

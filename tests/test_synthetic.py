@@ -8,7 +8,7 @@ import cv2
 import numpy as np
 import pytest
 
-from genie.grid import GridSpec
+from genie.geometry.grid import GridSpec
 from genie.planning import synthetic as syn
 
 GRID = GridSpec()

@@ -11,7 +11,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 import numpy as np
 import pytest
 
-from genie.vlm import VlmClient, VlmSettings, parse_advice
+from genie.navigation.vlm import VlmClient, VlmSettings, parse_advice
 
 
 class FakeChat:

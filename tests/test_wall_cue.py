@@ -8,12 +8,12 @@ import cv2
 import numpy as np
 import pytest
 
-from genie.bev import BevProjector
-from genie.grid import GridSpec
+from genie.geometry.bev import BevProjector
+from genie.geometry.grid import GridSpec
 from genie.perception.classical import ClassicalTraversability
+from genie.perception.wall_cue import WallCue
 from genie.sim.scenarios import bundled, load_scenario
 from genie.sim.simulator import Simulator
-from genie.wall_cue import WallCue
 from tests.test_perception import _sim_frames
 
 SIZE = (256, 144)

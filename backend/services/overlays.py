@@ -11,8 +11,8 @@ from typing import Any
 import cv2
 import numpy as np
 
-from genie.bev import BevMap, BevProjector
-from genie.overlay import draw_bev, draw_image_overlay, mask_overlay
+from genie.geometry.bev import BevMap, BevProjector
+from genie.viz.overlay import draw_bev, draw_image_overlay, mask_overlay
 
 FRAME_CAMERA = 1
 FRAME_BEV = 2

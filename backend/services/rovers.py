@@ -14,7 +14,7 @@ from typing import Any
 
 import httpx
 
-from genie.robots import RobotProfile, get_profile
+from genie.geometry.robots import RobotProfile, get_profile
 from missions import Mission
 
 log = logging.getLogger(__name__)

@@ -31,11 +31,12 @@ import numpy as np
 from backend.services import run_channel as ch
 from backend.services.overlays import FRAME_BEV, FRAME_CAMERA, bev_jpeg, camera_jpeg, plan_message
 from backend.services.rerun_viewer import stream_live
-from genie.control import Command, ControlConfig
-from genie.geo import LocalFrame
-from genie.navigator import CycleInfo, Navigator, NavigatorConfig, RunResult, Target
+from genie.geometry.geo import LocalFrame
+from genie.geometry.robots import RobotProfile
+from genie.navigation import CycleInfo, Navigator, NavigatorConfig, RunResult, Target
+from genie.navigation.config import CheckpointConfig
+from genie.navigation.control.commands import Command, ControlConfig
 from genie.planning import PlannerConfig
-from genie.robots import RobotProfile
 from genie.rover.stop import stop_url
 from missions import Mission
 
@@ -136,6 +137,10 @@ class RunWorker:
         self._resume = asyncio.Event()
         self._tasks: set[asyncio.Future] = set()
         self.recorder: Any = None
+        self.rover: Any = None  #: the current segment's rover client
+        self.cfg: NavigatorConfig | None = None
+        self.projector: Any = None
+        self.gps_sigma_m = 0.0
         self.media: queue.Queue = queue.Queue(maxsize=3)
         self.media_thread = threading.Thread(target=self._media_main, daemon=True, name="genie-media")
 
@@ -226,7 +231,7 @@ class RunWorker:
 
         async def go() -> None:
             try:
-                await asyncio.wait_for(getattr(nav.rover, what)(), timeout=5.0)
+                await asyncio.wait_for(getattr(self.rover, what)(), timeout=5.0)
                 self.event(f"rover_{what}", {})
             except Exception as exc:
                 self.event("intervention_mirror_failed", {"call": what, "error": f"{type(exc).__name__}: {exc}"})
@@ -281,20 +286,22 @@ class RunWorker:
             control=ControlConfig(mode=spec.control),
             planner=PlannerConfig(strategy=spec.strategy),
             time_limit_s=rules_limit,
-            checkpoint_radius_m=mission.radius_m,
+            checkpoints=CheckpointConfig(radius_m=mission.radius_m),
             lamp=spec.lamp,
         )
         if spec.navigator:
-            cfg = replace(cfg, **spec.navigator)
+            cfg = cfg.with_overrides(spec.navigator)
         targets = [
             Target(c.sequence, c.latitude, c.longitude, mission.radius_for(c), c.name) for c in mission.checkpoints
         ]
-        self.recorder = self._make_recorder(cfg.bev_projector(spec.profile))
+        self.cfg, self.projector = cfg, cfg.bev_projector(spec.profile)
+        self.gps_sigma_m = cfg.localization.gps_sigma_m
+        self.recorder = self._make_recorder(self.projector)
         self.event("run_start", {"rover": spec.rover_id, "url": spec.rover_url, "scenario": spec.scenario})
         reached = 0
         final: tuple[str, str] | None = None
         while final is None:
-            rover = EarthRoverClient(spec.rover_url, timeout_s=5.0)
+            self.rover = rover = EarthRoverClient(spec.rover_url, timeout_s=5.0)
             limit = None if rules_limit is None else max(1.0, rules_limit - self.elapsed_before)
             nav = Navigator(
                 rover,
@@ -325,7 +332,7 @@ class RunWorker:
                 await rover.aclose()
                 self._report_trajectory(nav)
                 self._clock()
-            reached = nav.index
+            reached = nav.status().target_index
             self.flipped = self.flipped or result.flipped
             if result.status in ("lost_link", "stale_frames") and not self.cancelled:
                 await self._link_lost(result)
@@ -340,7 +347,7 @@ class RunWorker:
         return final
 
     def _make_recorder(self, projector: Any) -> Any:
-        from genie.recording import make_recorder
+        from genie.viz.recording import make_recorder
 
         if self.spec.recording_path is None:
             return None
@@ -387,7 +394,7 @@ class RunWorker:
                     start = self.iv_seq
                 cmd = self._teleop_command() if self.iv_active else None
                 with contextlib.suppress(Exception):
-                    await nav.rover.control(cmd.linear if cmd else 0.0, cmd.angular if cmd else 0.0, nav.cfg.lamp)
+                    await self.rover.control(cmd.linear if cmd else 0.0, cmd.angular if cmd else 0.0, nav.cfg.lamp)
                 await asyncio.sleep(nav.cfg.tick_s)
             return False
         finally:
@@ -441,9 +448,9 @@ class RunWorker:
                 ch.HubMessage(plan_message(t, info.plan, info.goal_xy_m, route_enu=self._route_enu(nav, info)))
             )
             try:
-                cam = camera_jpeg(info.frame.image, info.traversability, nav.projector, info.plan)
+                cam = camera_jpeg(info.frame.image, info.traversability, self.projector, info.plan)
                 self.out.send(ch.Frame(FRAME_CAMERA, cam))
-                self.out.send(ch.Frame(FRAME_BEV, bev_jpeg(info.bev, nav.projector, info.plan)))
+                self.out.send(ch.Frame(FRAME_BEV, bev_jpeg(info.bev, self.projector, info.plan)))
             except Exception:
                 log.exception("live frame encoding failed")
 
@@ -455,7 +462,7 @@ class RunWorker:
         return LocalFrame(*self.spec.frame_origin).to_enu(lat, lon)
 
     def _route_enu(self, nav: Navigator, info: CycleInfo) -> np.ndarray | None:
-        route, src = info.route_xy, nav.loc.frame
+        route, src = info.route_xy, nav.status().frame
         if route is None or src is None or len(route) < 2:
             return None
         e, n = self.mission_enu(src, route[:, 0], route[:, 1])
@@ -463,8 +470,8 @@ class RunWorker:
 
     def _report_trajectory(self, nav: Navigator) -> None:
         """The segment's trajectory points not reported yet, in run time and the mission's ENU frame."""
-        points = nav.result.trajectory[self._sent_points :]
-        src = nav.loc.frame
+        points = nav.trajectory_since(self._sent_points)
+        src = nav.status().frame
         if not points or src is None:
             return
         self._sent_points += len(points)
@@ -478,25 +485,25 @@ class RunWorker:
         self.out.send(ch.Trajectory(pts))
 
     def _telemetry(self, t: float, info: CycleInfo, nav: Navigator) -> dict:
+        st = nav.status()
         msg: dict[str, Any] = {
             "type": "telemetry",
             "t": round(t, 2),
-            "target_index": nav.index,
+            "target_index": st.target_index,
             "command": {
-                "linear": round(nav.cmd.linear, 3),
-                "angular": round(nav.cmd.angular, 3),
-                "reason": nav.cmd.reason,
+                "linear": round(st.command_linear, 3),
+                "angular": round(st.command_angular, 3),
+                "reason": st.command_reason,
             },
-            "frame_age_s": round(max(0.0, nav.rover_now() - info.frame.timestamp), 3),
-            "cycle_ms": round(nav._cycle_ms[-1], 1) if nav._cycle_ms else None,
+            "frame_age_s": round(max(0.0, st.rover_time - info.frame.timestamp), 3),
+            "cycle_ms": None if st.last_cycle_ms is None else round(st.last_cycle_ms, 1),
             "reports_dropped": self.out.dropped,
         }
-        d = nav.target_distance()
+        d = st.distance_to_go_m
         msg["distance_to_go_m"] = None if d is None else round(d, 2)
         p = info.pose
-        loc_frame = nav.loc.frame
-        if p is not None and loc_frame is not None:
-            e, n = self.mission_enu(loc_frame, p.east_m, p.north_m)
+        if p is not None and st.frame is not None:
+            e, n = self.mission_enu(st.frame, p.east_m, p.north_m)
             msg.update(
                 east_m=round(float(e), 2),
                 north_m=round(float(n), 2),
@@ -505,7 +512,7 @@ class RunWorker:
                 speed_mps=round(p.speed_mps, 2),
                 position_sigma_m=round(p.position_sigma_m, 2),
             )
-        tel = nav.last_telemetry
+        tel = st.telemetry
         if tel is not None:
             msg.update(battery=tel.battery, signal_level=tel.signal_level, orientation_deg=tel.orientation_deg)
             if tel.has_fix:
@@ -515,7 +522,7 @@ class RunWorker:
                     "lon": tel.longitude,
                     "east_m": round(float(ge), 2),
                     "north_m": round(float(gn), 2),
-                    "sigma_m": nav.cfg.localization.gps_sigma_m,
+                    "sigma_m": self.gps_sigma_m,
                     "signal": tel.gps_signal,
                 }
             else:

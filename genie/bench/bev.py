@@ -9,10 +9,10 @@ from __future__ import annotations
 import numpy as np
 
 from genie.bench.stats import summary, time_ms
-from genie.bev import BevProjector, ground_points
-from genie.camera import CameraModel, PinholeCamera
-from genie.grid import GridSpec
-from genie.mount import CameraMount
+from genie.geometry.bev import BevProjector, ground_points
+from genie.geometry.camera import CameraModel, PinholeCamera
+from genie.geometry.grid import GridSpec
+from genie.geometry.mount import CameraMount
 
 
 def forward_projection_reference(
@@ -28,7 +28,7 @@ def forward_projection_reference(
 
 
 def run(repeats: int = 50) -> dict:
-    from genie.robots import get_profile
+    from genie.geometry.robots import get_profile
 
     zero = get_profile("earth_rover_zero")
     cases = {

@@ -14,7 +14,7 @@ from pathlib import Path
 import numpy as np
 
 from genie.bench.stats import summary, time_ms
-from genie.grid import GridSpec
+from genie.geometry.grid import GridSpec
 from genie.planning import STRATEGIES, Planner, PlannerConfig
 from genie.planning.bank import assemble_bank, build_bank, generate_paths
 from genie.planning.reference import ReferencePlanner, build_reference_bank

@@ -76,9 +76,9 @@ def _collect(paths: list[str]) -> tuple[list[Path], list[str]]:
 def run(args: argparse.Namespace) -> int:
     import cv2
 
-    from genie.calibration import CheckerboardCalibrationError, calibrate_checkerboard
-    from genie.camera import FisheyeCamera, PinholeCamera
-    from genie.mount import CameraMount
+    from genie.geometry.calibration import CheckerboardCalibrationError, calibrate_checkerboard
+    from genie.geometry.camera import FisheyeCamera, PinholeCamera
+    from genie.geometry.mount import CameraMount
 
     files, problems = _collect(args.images)
     if args.height_m is None and args.pitch_deg != 0.0:

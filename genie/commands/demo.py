@@ -21,7 +21,7 @@ ASSETS = Path(__file__).resolve().parents[1] / "assets"
 @dataclass
 class DemoResult:
     plan: object  # genie.planning.Plan
-    bev: object  # genie.bev.BevMap
+    bev: object  # genie.geometry.bev.BevMap
     traversability: np.ndarray
     picture: np.ndarray  # RGB uint8
     timings_ms: dict[str, float]
@@ -49,10 +49,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def run_demo(rgb: np.ndarray, logits: np.ndarray, camera, mount, goal_xy_m, strategy: str = "fusion") -> DemoResult:
-    from genie.bev import BevProjector
-    from genie.overlay import caption, draw_bev, draw_image_overlay, side_by_side
+    from genie.geometry.bev import BevProjector
     from genie.perception import logits_to_traversability
     from genie.planning import Planner, PlannerConfig
+    from genie.viz.overlay import caption, draw_bev, draw_image_overlay, side_by_side
 
     timings: dict[str, float] = {}
     t = time.perf_counter()
@@ -82,8 +82,8 @@ def run_demo(rgb: np.ndarray, logits: np.ndarray, camera, mount, goal_xy_m, stra
 def _load_inputs(args: argparse.Namespace):
     import cv2
 
-    from genie.camera import PinholeCamera, load_camera
-    from genie.mount import CameraMount
+    from genie.geometry.camera import PinholeCamera, load_camera
+    from genie.geometry.mount import CameraMount
 
     bgr = cv2.imread(str(args.image), cv2.IMREAD_COLOR)
     if bgr is None:

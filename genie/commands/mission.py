@@ -82,7 +82,7 @@ def _run(args: argparse.Namespace, load_mission, MissionError) -> int:
     stamp = dt.datetime.now().strftime("%Y%m%d-%H%M%S")
     out = args.out or str(Path("out") / "runs" / f"{stamp}_{re.sub(r'[^A-Za-z0-9_-]+', '_', mission.name)}")
     vlm = None
-    from genie.vlm import VlmClient, VlmSettings
+    from genie.navigation.vlm import VlmClient, VlmSettings
 
     settings = VlmSettings.from_env()
     if settings.enabled:

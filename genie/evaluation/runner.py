@@ -14,18 +14,19 @@ import json
 import math
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
 
 import httpx
 import numpy as np
 
-from genie.control import ControlConfig
 from genie.evaluation.signal_stop import SignalStop, confirm_stop
-from genie.navigator import CycleInfo, Navigator, NavigatorConfig, Target
+from genie.geometry.robots import get_profile
+from genie.navigation import CycleInfo, Navigator, NavigatorConfig, Target
+from genie.navigation.config import CheckpointConfig
+from genie.navigation.control.commands import ControlConfig
 from genie.planning import PlannerConfig
-from genie.robots import get_profile
 from genie.rover import EarthRoverClient
 from missions import Mission, load_rules, score_run
 
@@ -151,26 +152,26 @@ async def _run_mission(
         control=ControlConfig(mode=opts.control),
         planner=PlannerConfig(strategy=opts.strategy),
         time_limit_s=limit,
-        checkpoint_radius_m=mission.radius_m,
+        checkpoints=CheckpointConfig(radius_m=mission.radius_m),
         lamp=lamp,
     )
     if opts.navigator:
-        cfg = replace(cfg, **opts.navigator)
+        cfg = cfg.with_overrides(opts.navigator)
     targets = [Target(c.sequence, c.latitude, c.longitude, mission.radius_for(c), c.name) for c in mission.checkpoints]
     out = Path(opts.out_dir) if opts.out_dir else None
     rover = EarthRoverClient(url, timeout_s=30.0 if clock is not None else 5.0)
     nav = Navigator(rover, model, profile, cfg, targets=targets, clock=clock, vlm=opts.vlm)
     recorder = None
     if out is not None and opts.rrd:
-        from genie.recording import make_recorder
+        from genie.viz.recording import make_recorder
 
         recorder = make_recorder(out / "run.rrd", nav.projector)
     last = [-1.0]
 
     def on_cycle(info: CycleInfo) -> None:
         if recorder is not None:
-            if info.t < 1.0 and nav.loc.frame is not None:
-                recorder.checkpoints(np.array([nav._target_world(i) for i in range(len(nav.targets))], float))
+            if info.t < 1.0 and nav.status().frame is not None:
+                recorder.checkpoints(np.array([nav.checkpoint_world(i) for i in range(len(nav.targets))], float))
             recorder.cycle(info)
         if progress is not None and info.t - last[0] >= 1.0:
             last[0] = info.t

@@ -17,7 +17,7 @@ from collections.abc import Callable, Iterable
 
 import httpx
 
-from genie.navigator import Navigator, RunResult
+from genie.navigation import Navigator, RunResult
 from genie.rover.stop import STOP, client_options
 
 #: The signals a supervisor or a terminal sends to end a process.

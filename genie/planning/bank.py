@@ -16,7 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
-from genie.grid import GridSpec
+from genie.geometry.grid import GridSpec
 from genie.planning.config import PlannerConfig
 
 log = logging.getLogger(__name__)

@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from genie.grid import GridSpec
+from genie.geometry.grid import GridSpec
 from genie.planning.bank import PathBank, bearing_rad, build_bank, default_cache_dir
 from genie.planning.config import PlannerConfig
 from genie.planning.cost import build_cost_maps

@@ -31,7 +31,7 @@ from sklearn.cluster import KMeans
 from sklearn.metrics import silhouette_score
 from threadpoolctl import threadpool_limits  # installed with scikit-learn (one of its requirements)
 
-from genie.grid import GridSpec
+from genie.geometry.grid import GridSpec
 
 # The authors' constants.
 N_POINTS = 101

@@ -10,7 +10,7 @@ import math
 
 import numpy as np
 
-from genie.grid import GridSpec
+from genie.geometry.grid import GridSpec
 from genie.planning.bank import PathBank, exit_headings
 from genie.planning.config import PlannerConfig
 from genie.planning.cost import CostMaps

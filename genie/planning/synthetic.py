@@ -5,7 +5,7 @@ A real BEV map has no label saying which branch of a junction leads to the GPS g
 from explicit geometry — a trunk from the robot to a split point and arms leaving it — so every drivable
 cell knows which arm it belongs to, and the goal is placed far away near the correct arm's bearing.
 
-Conventions follow :mod:`genie.grid`: row 0 is the far edge, the robot sits at the centre of cell
+Conventions follow :mod:`genie.geometry.grid`: row 0 is the far edge, the robot sits at the centre of cell
 ``(rows - 1, cols // 2)``, metric coordinates are ``(x_right_m, y_forward_m)`` and a bearing is
 ``atan2(x_right, y_forward)`` (0 = straight ahead, positive = to the right).
 
@@ -26,7 +26,7 @@ from typing import Any
 import cv2
 import numpy as np
 
-from genie.grid import GridSpec
+from genie.geometry.grid import GridSpec
 
 KINDS = ("corridor", "junction", "obstacle", "dead_end")
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
-from genie.robots import RobotProfile
+from genie.geometry.robots import RobotProfile
 from genie.sim import materials as M
 from genie.sim.world import World
 

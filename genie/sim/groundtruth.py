@@ -14,9 +14,9 @@ import math
 import cv2
 import numpy as np
 
-from genie.camera import CameraModel
-from genie.grid import GridSpec
-from genie.mount import CameraMount
+from genie.geometry.camera import CameraModel
+from genie.geometry.grid import GridSpec
+from genie.geometry.mount import CameraMount
 from genie.sim.render import GROUND, Frame
 from genie.sim.world import World
 
@@ -60,7 +60,7 @@ def groundtruth_bev(
     mount: CameraMount | None = None,
     radius_m: float | None = None,
 ) -> np.ndarray:
-    """(rows, cols) float32 BEV in :mod:`genie.grid`'s convention: 1 reachable drivable, 0 not.
+    """(rows, cols) float32 BEV in :mod:`genie.geometry.grid`'s convention: 1 reachable drivable, 0 not.
 
     With a camera and mount, cells outside its field of view are NaN (what a BEV built from that
     camera could observe at best); otherwise every cell is labelled.

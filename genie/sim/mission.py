@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from genie.geo import distance_m
+from genie.geometry.geo import distance_m
 
 GATE_DETAIL = "Call /start-mission endpoint to start a mission"
 BOT_NAME, BOT_SLUG = "GeNIE Sim Rover", "genie-sim-rover"

@@ -1,4 +1,4 @@
-"""Frames of a simulated world through a :mod:`genie.camera` model.
+"""Frames of a simulated world through a :mod:`genie.geometry.camera` model.
 
 The robot drives on flat ground with a fixed camera mount, so in the robot frame every pixel's ray,
 and where it meets the ground, never changes: those, and everything that depends only on them (texture
@@ -17,8 +17,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from genie.camera import CameraModel
-from genie.mount import CameraMount
+from genie.geometry.camera import CameraModel
+from genie.geometry.mount import CameraMount
 from genie.sim import materials as M
 from genie.sim.environment import Environment
 from genie.sim.textures import TEXELS_PER_M, TILE, ground_textures, ground_textures_packed

@@ -14,7 +14,7 @@ from typing import Any, Literal
 import yaml
 from pydantic import BaseModel, ConfigDict, Field, ValidationError, field_validator
 
-from genie.robots import ROBOT_PROFILES
+from genie.geometry.robots import ROBOT_PROFILES
 
 
 class ScenarioError(ValueError):

@@ -13,7 +13,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from genie.geo import yaw_to_compass_deg
+from genie.geometry.geo import yaw_to_compass_deg
 
 G = 9.80665
 MAG_LSB_PER_GAUSS = 3000.0

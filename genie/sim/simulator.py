@@ -23,9 +23,9 @@ from typing import Any
 import cv2
 import numpy as np
 
-from genie.geo import wrap_360
-from genie.mount import CameraMount
-from genie.robots import RobotProfile, get_profile
+from genie.geometry.geo import wrap_360
+from genie.geometry.mount import CameraMount
+from genie.geometry.robots import RobotProfile, get_profile
 from genie.sim import materials as M
 from genie.sim.clock import SimClock
 from genie.sim.dynamics import Dynamics, RobotState

@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from genie.geo import LocalFrame
+from genie.geometry.geo import LocalFrame
 from genie.sim import materials as M
 from genie.sim.world import World
 

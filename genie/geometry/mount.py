@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from genie.camera import FieldReader
+from genie.geometry.camera import FieldReader
 
 #: level camera: columns are the robot-frame directions of optical +x, +y, +z
 _LEVEL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])
@@ -99,7 +99,7 @@ class CameraMount:
 
     @classmethod
     def from_dict(cls, d: Any, *, context: str = "camera mount", prefix: str = "") -> CameraMount:
-        """Parse the file form; errors (:class:`~genie.camera.CalibrationError`) name the field.
+        """Parse the file form; errors (:class:`~genie.geometry.camera.CalibrationError`) name the field.
 
         ``context``/``prefix`` let a calibration file report e.g. ``field 'mount.height_m'``.
         """

@@ -3,7 +3,7 @@
 Row 0 is the far edge, the robot sits at the centre of the bottom-centre cell
 ``(rows - 1, cols // 2)``. Metric coordinates are ``(x_right_m, y_forward_m)``
 relative to the robot, as in the authors' planner. Keeping this in one place is
-what lets a BEV map from :mod:`genie.bev` feed :mod:`genie.planning` unchanged.
+what lets a BEV map from :mod:`genie.geometry.bev` feed :mod:`genie.planning` unchanged.
 """
 
 from __future__ import annotations

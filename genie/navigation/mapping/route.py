@@ -2,8 +2,8 @@
 
 Why: the BEV planner sees 8 m. A checkpoint 100 m away across a lawn, behind a building or past the
 end of a path is a local minimum for any planner that only aims at the goal's bearing (the paper lost
-its one failed mission that way). Planning on :class:`genie.recovery.LocalMap` — traversability fused
-over every frame, the trail driven, dead ends marked by recovery — gives a route that follows the
+its one failed mission that way). Planning on the :class:`~genie.navigation.mapping.local_map.LocalMap` —
+traversability fused over every frame, the trail driven, dead ends marked by recovery — gives a route that follows the
 paths already seen, goes around what is known to be blocked, and crosses never-seen ground only at a
 price (optimism under uncertainty, as in D* Lite exploration: unknown ground is assumed passable until
 the camera says otherwise). The navigator hands a point a few metres along this route to the BEV planner
@@ -20,7 +20,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from genie.recovery import LocalMap
+from genie.navigation.mapping.local_map import LocalMap
 
 
 @dataclass(frozen=True)

@@ -16,8 +16,8 @@ from typing import Any
 import cv2
 import numpy as np
 
-from genie.bev import BevMap, BevProjector
-from genie.overlay import draw_bev, draw_image_overlay, mask_overlay
+from genie.geometry.bev import BevMap, BevProjector
+from genie.viz.overlay import draw_bev, draw_image_overlay, mask_overlay
 
 log = logging.getLogger(__name__)
 

@@ -20,8 +20,8 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
-from genie.camera import CameraModel
-from genie.mount import CameraMount
+from genie.geometry.camera import CameraModel
+from genie.geometry.mount import CameraMount
 
 
 @dataclass(frozen=True)

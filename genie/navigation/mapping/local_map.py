@@ -1,106 +1,21 @@
-"""Getting unstuck: stuck detection, recovery behaviours in escalating order, and a persistent local map.
+"""A coarse ENU map of everything seen during a run: fused traversability, the trail, dead ends, visits.
 
-Why a map: the paper's one failed mission was a local minimum — a dead end toward the goal that the
-robot kept re-entering because every frame was planned afresh. :class:`LocalMap` keeps a coarse ENU
-traversability map fused over frames, the trail driven, and *dead ends*: places where the robot got
-stuck. The navigator blanks remembered dead ends out of every BEV before planning, so once a branch has
-failed the planner picks another one.
-
-Stuck means: no path for several plans, no progress along the route for a while, repeated
-collision-guard stops, or a collision the camera missed (the navigator saw the robot stall).
-
-Behaviours, in order (each one is tried once per stuck place before escalating):
-1. ``scan``: turn in place in 45° steps, replanning on a fresh frame after each, until a path toward the
-   goal appears;
-2. ``backtrack``: mark the place a dead end and drive back along the trail a few metres;
-3. ``branch``: take a branch of the last plan whose heading has not been tried here (or the one a VLM
-   picks, when one is configured), following it for a few metres before resuming the goal;
-4. ``intervention``: ask the operator (the navigator emits the event).
+Why a map: planning every frame afresh walks a robot back into a dead end toward the goal that it has
+already failed in (a local minimum). :class:`LocalMap` keeps traversability fused over frames, the trail
+driven, and *dead ends*: places where the robot got stuck. The navigator blanks remembered dead ends out
+of every BEV before planning, so once a branch has failed the planner picks another one, and the route
+planner (:mod:`genie.navigation.mapping.route`) plans over the same map.
 """
 
 from __future__ import annotations
 
 import math
-from collections import deque
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from genie.geo import wrap_pi
-from genie.grid import GridSpec
-from genie.localization import Pose
-
-BEHAVIOURS = ("scan", "backtrack", "branch", "intervention")
-
-
-@dataclass(frozen=True)
-class RecoveryConfig:
-    no_path_cycles: int = 8  #: this many plans in a row with no path → stuck
-    no_progress_s: float = 30.0  #: no progress toward the goal for this long → stuck
-    progress_m: float = 1.5  #: progress means getting this much closer than the best so far
-    guard_trips: int = 5  #: collision-guard stops within guard_window_s → stuck
-    guard_window_s: float = 12.0
-    scan_step_rad: float = math.radians(45.0)
-    scan_steps: int = 8
-    #: the scan succeeds when a plan's path leads within this of the goal bearing
-    scan_accept_rad: float = math.radians(70.0)
-    backtrack_m: float = 5.0
-    dead_end_radius_m: float = 1.5  #: small: the route planner treats it as a wall, and a junction is near
-    dead_end_ahead_m: float = 2.0  #: the dead end is marked this far ahead of where the robot stuck
-    branch_follow_m: float = 6.0
-    tried_heading_rad: float = math.radians(35.0)
-    same_place_m: float = 6.0  #: a stuck event this close to the last one escalates
-    #: recoveries at one place before asking for an intervention (an intervention costs points, and a
-    #: run without an operator ends there: each further backtrack walls off one more dead end)
-    max_attempts: int = 10
-
-
-class StuckDetector:
-    """Watches each cycle; :meth:`check` names the reason when the robot is stuck."""
-
-    def __init__(self, cfg: RecoveryConfig) -> None:
-        self.cfg = cfg
-        self.reset(0.0)
-
-    def reset(self, now: float) -> None:
-        self.no_path = 0
-        self.best_dist = math.inf
-        self.best_t = now
-        self.guard_times: deque[float] = deque()
-        self.collided = False
-
-    def rebase(self, goal_dist_m: float) -> None:
-        """The way to the goal turned out longer than thought: measure progress from this distance
-        (the no-progress clock keeps running)."""
-        self.best_dist = goal_dist_m
-
-    def on_plan(self, ok: bool) -> None:
-        self.no_path = 0 if ok else self.no_path + 1
-
-    def on_guard(self, now: float) -> None:
-        self.guard_times.append(now)
-
-    def on_collision(self) -> None:
-        """A collision the camera missed (the navigator saw the robot stall): stuck at once."""
-        self.collided = True
-
-    def check(self, now: float, goal_dist_m: float | None) -> str | None:
-        c = self.cfg
-        if self.collided:
-            self.collided = False
-            return "collision"
-        if self.no_path >= c.no_path_cycles:
-            return "no_path"
-        while self.guard_times and now - self.guard_times[0] > c.guard_window_s:
-            self.guard_times.popleft()
-        if len(self.guard_times) >= c.guard_trips:
-            return "collision_guard"
-        if goal_dist_m is not None:
-            if goal_dist_m < self.best_dist - c.progress_m:
-                self.best_dist, self.best_t = goal_dist_m, now
-            elif now - self.best_t > c.no_progress_s:
-                return "no_progress"
-        return None
+from genie.geometry.geo import wrap_pi
+from genie.geometry.grid import GridSpec
+from genie.navigation.localization import Pose
 
 
 class LocalMap:
@@ -258,41 +173,3 @@ class LocalMap:
             math.hypot(x - tx, y - ty) < near_m and abs(float(wrap_pi(heading - th))) < tol_rad
             for tx, ty, th in self.tried
         )
-
-
-@dataclass
-class StuckPlace:
-    x: float
-    y: float
-    attempts: int = 0
-    history: list[str] = field(default_factory=list)
-
-
-class RecoveryPlanner:
-    """Chooses the next behaviour for a stuck event, escalating at the same place."""
-
-    def __init__(self, cfg: RecoveryConfig) -> None:
-        self.cfg = cfg
-        self.place: StuckPlace | None = None
-        self.events: list[dict] = []
-
-    def next_behaviour(self, x: float, y: float, reason: str) -> str:
-        c = self.cfg
-        if self.place is None or math.hypot(x - self.place.x, y - self.place.y) > c.same_place_m:
-            self.place = StuckPlace(x, y)
-        p = self.place
-        p.attempts += 1
-        if p.attempts > c.max_attempts:
-            behaviour = "intervention"
-        else:
-            # scan first; then alternate backtrack / branch (each backtrack marks one more dead end), and
-            # scan again every fifth time
-            order = ["scan", "backtrack", "branch", "backtrack", "branch"]
-            behaviour = order[(p.attempts - 1) % len(order)]
-        p.history.append(behaviour)
-        self.events.append({"reason": reason, "behaviour": behaviour, "x": x, "y": y, "attempt": p.attempts})
-        return behaviour
-
-    def resolved(self) -> None:
-        """Progress was made far from the stuck place: start afresh next time."""
-        self.place = None

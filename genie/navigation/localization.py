@@ -23,7 +23,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from genie.geo import LocalFrame, compass_deg_to_yaw, wrap_pi
+from genie.geometry.geo import LocalFrame, compass_deg_to_yaw, wrap_pi
 from genie.rover.base import Telemetry
 
 #: χ² 99.9 % quantiles, 2 and 1 degrees of freedom

@@ -1,15 +1,9 @@
-"""From a planned path to ``/control`` commands: the paper's stop-and-go policy and a continuous mode.
+"""Commands and the geometry both controllers share.
 
 Paths come from the planner in the robot frame of the camera frame they were planned on; the navigator
 moves them into the odometry frame (smooth dead reckoning, never jumps with a GPS correction) so that
 they can be followed between frames. Commands are the SDK's normalised ``linear``/``angular`` in [-1, 1]
 (angular +1 = turn left); speeds in m/s and rad/s are mapped with the nominal top speed and turn rate.
-
-- **stop-and-go** (paper): align the heading with the path point ``step_m`` ahead, advance ``step_m``,
-  stop, wait for a frame taken after the stop, replan. Safe and slow (the paper lost two missions to
-  time-outs with it).
-- **continuous**: pure pursuit on the latest path, speed limited by the free distance ahead (near-front
-  traversability), by the path curvature and by the age of the frame the path came from (latency).
 """
 
 from __future__ import annotations
@@ -20,7 +14,7 @@ from typing import Literal
 
 import numpy as np
 
-from genie.geo import wrap_pi
+from genie.geometry.geo import wrap_pi
 
 ControlMode = Literal["stop-and-go", "continuous"]
 CONTROL_MODES: tuple[str, ...] = ("stop-and-go", "continuous")
@@ -136,91 +130,6 @@ def remaining_length(path_robot: np.ndarray) -> float:
 # ----------------------------------------------------------------------------------------------
 # continuous: pure pursuit with speed limits
 # ----------------------------------------------------------------------------------------------
-
-
-class ContinuousController:
-    """Pure pursuit on the latest path, slowed by obstacles ahead, curvature and frame latency."""
-
-    def __init__(self, cfg: ControlConfig) -> None:
-        self.cfg = cfg
-
-    def command(self, path_robot: np.ndarray | None, free_m: float, frame_age_s: float) -> Command:
-        cfg = self.cfg
-        target = lookahead_point(path_robot, cfg.lookahead_m) if path_robot is not None else None
-        if target is None or remaining_length(path_robot) < 0.3:
-            return Command(0.0, 0.0, "end of path")
-        b = bearing_of(float(target[0]), float(target[1]))
-        if abs(b) > cfg.turn_in_place_rad:
-            return turn_command(b, cfg, "turn toward path")
-        ld2 = float(target[0] ** 2 + target[1] ** 2)
-        curvature = 2.0 * (-float(target[0])) / max(ld2, 1e-6)  # + = left
-        v = min(cfg.max_linear * cfg.nominal_speed_mps, cfg.cruise_speed_mps)
-        v *= float(np.clip(free_m / cfg.slow_distance_m, 0.0, 1.0))
-        v *= 1.0 / (1.0 + max(frame_age_s, 0.0) / cfg.latency_slowdown_s)
-        v /= 1.0 + 1.5 * abs(curvature)
-        v_min = cfg.min_linear * cfg.nominal_speed_mps
-        if free_m < 0.4:
-            return Command(0.0, 0.0, "blocked ahead")
-        v = max(v, v_min)
-        return twist_to_command(v, v * curvature, cfg, "pursuit")
-
-
-# ----------------------------------------------------------------------------------------------
-# stop-and-go (paper)
-# ----------------------------------------------------------------------------------------------
-
-
-class StopAndGoController:
-    """align → advance ``step_m`` → stop → (wait for a frame taken after the stop) → replan."""
-
-    def __init__(self, cfg: ControlConfig) -> None:
-        self.cfg = cfg
-        self.state = "wait_plan"
-        self.path_odom: np.ndarray | None = None
-        self.start_xy: np.ndarray | None = None
-        self.stopped_at_t: float | None = None
-
-    def new_plan(self, path_odom: np.ndarray, frame_t: float) -> bool:
-        """Take a new plan; only a frame captured after the last stop counts (else: keep going)."""
-        if self.state != "wait_plan":
-            return False
-        if self.stopped_at_t is not None and frame_t < self.stopped_at_t + self.cfg.settle_s:
-            return False
-        self.path_odom = path_odom
-        self.state = "align"
-        return True
-
-    def reset(self) -> None:
-        self.state, self.path_odom, self.start_xy = "wait_plan", None, None
-
-    def command(self, odom: np.ndarray, now_t: float, speed_mps: float) -> Command:
-        cfg = self.cfg
-        if self.state == "wait_plan" or self.path_odom is None:
-            return Command(0.0, 0.0, "wait for plan")
-        path = odom_to_robot(self.path_odom, odom)
-        target = lookahead_point(path, cfg.step_m)
-        if target is None:
-            return self._stop(now_t, "end of path")
-        b = bearing_of(float(target[0]), float(target[1]))
-        if self.state == "align":
-            if abs(b) > cfg.align_tolerance_rad:
-                return turn_command(b, cfg, "align")
-            self.state, self.start_xy = "advance", odom[:2].copy()
-        if self.state == "advance":
-            if np.hypot(*(odom[:2] - self.start_xy)) >= cfg.step_m:
-                return self._stop(now_t, "advanced one step")
-            v = min(cfg.max_linear * cfg.nominal_speed_mps * 0.8, cfg.cruise_speed_mps)
-            return twist_to_command(v, cfg.heading_gain * b, cfg, "advance")
-        return Command(0.0, 0.0, "wait for plan")
-
-    def halt(self, now_t: float) -> None:
-        """Stopped from outside (the collision guard): wait for a plan from a frame after this."""
-        self._stop(now_t, "halted")
-
-    def _stop(self, now_t: float, reason: str) -> Command:
-        self.state, self.path_odom = "wait_plan", None
-        self.stopped_at_t = now_t
-        return Command(0.0, 0.0, reason)
 
 
 def heading_error(target_yaw: float, yaw: float) -> float:

@@ -24,8 +24,8 @@ from typing import Any
 
 import numpy as np
 
-from genie.camera import CameraModel, FisheyeCamera
-from genie.mount import CameraMount
+from genie.geometry.camera import CameraModel, FisheyeCamera
+from genie.geometry.mount import CameraMount
 
 STREAM_WIDTH = 1024
 STREAM_HEIGHT = 576

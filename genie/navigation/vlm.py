@@ -14,6 +14,7 @@ import json
 import os
 import re
 from dataclasses import dataclass
+from typing import Protocol
 
 import cv2
 import httpx
@@ -61,6 +62,14 @@ class VlmAdvice:
     @property
     def usable(self) -> bool:
         return self.action != "unknown"
+
+
+class VlmAdvisor(Protocol):
+    """What the branch behaviour asks when it is stuck (:class:`VlmClient`, or a test's fake)."""
+
+    async def advise(
+        self, frames: list[np.ndarray], situation: str, branches: list[str] | None = None
+    ) -> VlmAdvice: ...
 
 
 def parse_advice(text: str, n_branches: int = 0) -> VlmAdvice:

@@ -14,7 +14,7 @@ from typing import Literal
 import cv2
 import numpy as np
 
-from genie.camera import CameraModel, FisheyeCamera, PinholeCamera
+from genie.geometry.camera import CameraModel, FisheyeCamera, PinholeCamera
 
 #: fewer views leave focal length and distortion poorly constrained (OpenCV itself needs ≥ 3 for
 #: a full pinhole fit with a free principal point)

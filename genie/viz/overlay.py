@@ -11,7 +11,7 @@ import math
 import cv2
 import numpy as np
 
-from genie.bev import BevMap, BevProjector
+from genie.geometry.bev import BevMap, BevProjector
 from genie.planning import Plan
 
 CANDIDATE = (150, 150, 150)

@@ -1,0 +1,1 @@
+"""Pictures and recordings of a run: overlays drawn on frames and BEVs, and the Rerun recording."""
