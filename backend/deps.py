@@ -10,7 +10,7 @@ from fastapi import Depends, HTTPException, Request, WebSocket, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlmodel import Session
 
-from backend.services.run_manager import RunManager
+from backend.services.run import RunManager
 from backend.settings import Settings
 
 MISSING_TOKEN = "missing bearer token (Authorization: Bearer <GENIE_TOKEN>)"

@@ -30,7 +30,7 @@ from backend.routes import interventions, live, missions, rovers, runs, system
 from backend.services import parse_sandbox
 from backend.services.missions import UploadError, parse_upload, to_row
 from backend.services.rovers import RoverSlot, SdkRover, SimRover
-from backend.services.run_manager import RunManager, mark_interrupted
+from backend.services.run import RunManager, mark_interrupted
 from backend.settings import REPO_ROOT, Settings
 from genie.rover.stop import stop_url
 

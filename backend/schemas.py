@@ -2,10 +2,14 @@
 
 from __future__ import annotations
 
+import dataclasses
 import datetime as dt
+import typing
 from typing import Annotated, Any, Literal
 
-from pydantic import AfterValidator, BaseModel, ConfigDict, Field
+from pydantic import AfterValidator, BaseModel, ConfigDict, Field, create_model
+
+from missions.scoring import ScoreBreakdown
 
 
 def _utc(v: dt.datetime | None) -> dt.datetime | None:
@@ -57,20 +61,30 @@ class MissionOut(_Out):
     runs: int = 0
 
 
-class ScoreOut(BaseModel):
-    score: float
-    max_score: float
-    normalized: float
-    checkpoints_reached: int
-    checkpoints_total: int
-    interventions: int
-    penalty: float
-    flipped: bool
-    timed_out: bool = False
-    rules: str = "erc"
-    items: list[dict[str, Any]] = Field(default_factory=list)
-    lines: list[str] = Field(default_factory=list)
-    per_checkpoint: list[dict[str, Any]] = Field(default_factory=list)
+def _score_fields() -> dict[str, Any]:
+    """:class:`missions.scoring.ScoreBreakdown`'s fields, so the API's score cannot drift from the scorer's.
+    ``timed_out`` and ``rules`` get defaults: scores stored before they existed still load."""
+    hints = typing.get_type_hints(ScoreBreakdown)
+    out: dict[str, Any] = {}
+    for f in dataclasses.fields(ScoreBreakdown):
+        if f.default_factory is not dataclasses.MISSING:
+            out[f.name] = (hints[f.name], Field(default_factory=f.default_factory))
+        else:
+            out[f.name] = (hints[f.name], f.default if f.default is not dataclasses.MISSING else ...)
+    out["timed_out"] = (bool, False)
+    out["rules"] = (str, "erc")
+    return out
+
+
+#: the score of a run: the scorer's breakdown plus what the server adds (the penalty total, printable
+#: lines, per-checkpoint times)
+ScoreOut = create_model(
+    "ScoreOut",
+    **_score_fields(),
+    penalty=(float, ...),
+    lines=(list[str], Field(default_factory=list)),
+    per_checkpoint=(list[dict[str, Any]], Field(default_factory=list)),
+)
 
 
 class RunCreate(BaseModel):

@@ -10,7 +10,7 @@ from sqlmodel import Session, func, select
 
 from backend.models import ACTIVE_STATUSES, Intervention, Mission, Run
 from backend.schemas import MissionOut, RunOut, ScoreOut
-from backend.services.run_manager import RunManager
+from backend.services.run import RunManager
 from genie.geometry.geo import LocalFrame
 
 
@@ -18,7 +18,7 @@ from genie.geometry.geo import LocalFrame
 def scenario_origin(name: str) -> tuple[float, float] | None:
     """A bundled scenario's world origin (parsed once per name)."""
     try:
-        from genie.commands.sim import resolve_scenario
+        from genie.sim.catalog import resolve_scenario
 
         o = resolve_scenario(name).world.origin
         return o.lat, o.lon

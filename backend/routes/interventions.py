@@ -11,7 +11,7 @@ from backend.deps import ManagerDep, SessionDep, Write
 from backend.models import Intervention, utcnow
 from backend.routes.runs import get_run
 from backend.schemas import InterventionCreate, InterventionEnd, InterventionOut, Message, Teleop
-from backend.services.run_manager import RunStateError
+from backend.services.run import RunStateError
 
 router = APIRouter(prefix="/api/runs/{run_id}", tags=["interventions"])
 _409 = {404: {"model": Message}, 409: {"model": Message}}

@@ -11,8 +11,9 @@ from sqlmodel import Session
 from starlette.concurrency import run_in_threadpool
 
 from backend.deps import websocket_allowed, websocket_origin_ok, websocket_subprotocol
+from backend.live_messages import HelloMsg
 from backend.models import Mission, Run
-from backend.services.run_manager import RunStateError
+from backend.services.run import RunStateError
 from backend.views import mission_out, run_out
 
 router = APIRouter(tags=["live"])
@@ -26,11 +27,9 @@ def _hello(ws: WebSocket, run_id: int) -> dict | None:
         if run is None:
             return None
         mission = s.get(Mission, run.mission_id)
-        return {
-            "type": "hello",
-            "run": run_out(s, run, ws.app.state.manager).model_dump(mode="json"),
-            "mission": mission_out(s, mission).model_dump(mode="json") if mission else None,
-        }
+        return HelloMsg(
+            run=run_out(s, run, ws.app.state.manager), mission=mission_out(s, mission) if mission else None
+        ).dump()
 
 
 @router.websocket("/api/runs/{run_id}/live")

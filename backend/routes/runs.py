@@ -16,9 +16,10 @@ from backend.deps import ManagerDep, Read, SessionDep, SettingsDep, Write
 from backend.models import ACTIVE_STATUSES, FINAL_STATUSES, Intervention, Mission, Run, RunEvent
 from backend.schemas import EventOut, InterventionOut, Message, RunCreate, RunOut, ScoreOut, ViewerOut
 from backend.services.missions import from_row
-from backend.services.run_manager import RunOptions, RunStateError
+from backend.services.run import RunStateError, Supervision
 from backend.services.scoring import run_score
 from backend.views import mission_origin, run_facts, run_out
+from genie.evaluation.options import RunOptions
 
 router = APIRouter(prefix="/api/runs", tags=["runs"])
 _404 = {404: {"model": Message}}
@@ -69,14 +70,16 @@ def start_run(body: RunCreate, s: SessionDep, manager: ManagerDep, settings: Set
         control=body.control,
         perception=perception,
         samtp_checkpoint=settings.samtp_checkpoint,
-        sim_clock=settings.sim_clock,
+        clock=settings.sim_clock,
+    )
+    supervision = Supervision(
         live_fps=settings.live_fps,
         teleop_deadman_s=settings.teleop_deadman_s,
         stop_retry_s=settings.rover_stop_retry_s,
         priority_boost=settings.worker_priority_boost,
     )
     try:
-        manager.start(int(run.id), from_row(mission), mission_origin(mission), body.rover, opts)  # type: ignore[arg-type]
+        manager.start(int(run.id), from_row(mission), mission_origin(mission), body.rover, opts, supervision)  # type: ignore[arg-type]
     except RunStateError as exc:
         run.status, run.reason = "failed", str(exc)
         s.add(run)

@@ -98,22 +98,22 @@ class SimRover(RoverSlot):
         with self._lock:
             if self._proc is not None and self._proc.alive():
                 return
-            from genie.commands.sim import resolve_scenario
+            from genie.sim.catalog import resolve_scenario
             from genie.sim.process import SimProcess
 
             self._proc = SimProcess(resolve_scenario(self.default_scenario))
             log.info("built-in simulator at %s", self._proc.url)
 
     def prepare(self, mission: Mission, clock: str) -> Prepared:
-        from genie.evaluation.runner import RunOptions, _is_dark, scenario_for
+        from genie.sim.catalog import is_dark, mission_scenario
 
         self.start()
         assert self._proc is not None
         if not mission.scenario:
             mission = _with_scenario(mission, self.default_scenario)
-        sc = scenario_for(mission, RunOptions(clock=clock))
+        sc = mission_scenario(mission, clock=clock)
         self._proc.load(sc, warm=True)
-        return Prepared(self._proc.url, get_profile(sc.robot.profile), sc.name, 1 if _is_dark(sc) else None)
+        return Prepared(self._proc.url, get_profile(sc.robot.profile), sc.name, 1 if is_dark(sc) else None)
 
     def close(self) -> None:
         with self._lock:

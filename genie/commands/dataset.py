@@ -56,7 +56,7 @@ def _split(args: argparse.Namespace) -> int:
 
 
 def _export(args: argparse.Namespace) -> int:
-    from genie.commands.sim import resolve_scenario
+    from genie.sim.catalog import resolve_scenario
     from genie.sim.dataset import export
     from genie.sim.scenarios import ScenarioError, bundled
 

@@ -7,7 +7,8 @@ Simulator-only endpoints live under /sim/... (state, step, faults, reset, scenar
 from __future__ import annotations
 
 import argparse
-from pathlib import Path
+
+from genie.sim.catalog import resolve_scenario
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
@@ -24,21 +25,6 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--no-mission", action="store_true", help="no MISSION_SLUG: nothing gated")
     parser.add_argument("--strict-control", action="store_true", help="reject /control values outside [-1, 1]")
     parser.add_argument("--list", action="store_true", help="list the bundled scenarios and exit")
-
-
-def resolve_scenario(name: str):
-    from genie.sim.scenarios import ScenarioError, bundled, load_scenario
-
-    path = Path(name)
-    if path.is_file():
-        return load_scenario(path)
-    options = bundled()
-    for stem, p in options.items():
-        if name in (stem, stem.split("_", 1)[-1]):
-            return load_scenario(p)
-    raise ScenarioError(
-        f"no scenario file {name!r} and no bundled scenario of that name; bundled: {', '.join(options)}"
-    )
 
 
 def run(args: argparse.Namespace) -> int:

@@ -14,84 +14,29 @@ import json
 import math
 import time
 from collections.abc import Callable, Iterable
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import httpx
 import numpy as np
 
+from genie.evaluation.options import RunOptions
 from genie.evaluation.signal_stop import SignalStop, confirm_stop
 from genie.geometry.robots import get_profile
-from genie.navigation import CycleInfo, Navigator, NavigatorConfig, Target
-from genie.navigation.config import CheckpointConfig
-from genie.navigation.control.commands import ControlConfig
-from genie.planning import PlannerConfig
+from genie.navigation import CycleInfo, Navigator, Target
+from genie.perception.factory import build_model
 from genie.rover import EarthRoverClient
+from genie.sim.catalog import is_dark, mission_scenario
 from missions import Mission, load_rules, score_run
-
-PERCEPTIONS = ("classical", "samtp", "ground-truth")
-
-
-@dataclass
-class RunOptions:
-    rover_url: str | None = None  #: None = the built-in simulator with the mission's scenario
-    perception: str = "classical"
-    samtp_checkpoint: str | None = None
-    strategy: str = "fusion"
-    control: str = "continuous"
-    scenario: str | None = None  #: override the mission's scenario (bundled name or file)
-    clock: str = "lockstep"  #: simulator clock: lockstep | fast | realtime
-    speed: float = 8.0  #: for clock fast
-    seed: int | None = None  #: override the scenario's world seed
-    robot: str = "earth_rover_zero"  #: profile for a real rover (the simulator's scenario names its own)
-    time_limit_s: float | None = None  #: default: the mission's, else the rule file's
-    out_dir: str | None = None  #: run record (JSON) and recording (.rrd) go here; None = nothing written
-    rrd: bool = True
-    vlm: Any = None
-    navigator: dict = field(default_factory=dict)  #: NavigatorConfig field overrides
-    camera_scale: float = 1.0  #: built-in simulator: render the front camera at this fraction of its size
-
-
-def build_model(opts: RunOptions, sim_url: str | None) -> Any:
-    if opts.perception == "classical":
-        from genie.perception import ClassicalTraversability
-
-        return ClassicalTraversability()
-    if opts.perception == "samtp":
-        from genie.perception import default_model
-
-        model = default_model(opts.samtp_checkpoint)
-        if type(model).__name__ == "ClassicalTraversability":
-            raise ValueError("--perception samtp needs --checkpoint or $GENIE_SAMTP_CHECKPOINT")
-        return model
-    if opts.perception == "ground-truth":
-        if sim_url is None:
-            raise ValueError("--perception ground-truth needs the built-in simulator (no --rover-url)")
-        from genie.evaluation.groundtruth import GroundTruthModel
-
-        return GroundTruthModel(sim_url)
-    raise ValueError(f"perception must be one of {PERCEPTIONS}, got {opts.perception!r}")
 
 
 def scenario_for(mission: Mission, opts: RunOptions):
     """The simulator scenario of a mission, with the mission's checkpoints and the requested clock."""
-    from genie.commands.sim import resolve_scenario
-    from genie.sim.scenarios import LatLon
-
-    name = opts.scenario or mission.scenario
-    if not name:
-        raise ValueError(f"mission {mission.name!r} names no scenario: give --scenario or --rover-url")
-    sc = resolve_scenario(name)
-    cps = [LatLon(lat=c.latitude, lon=c.longitude) for c in mission.checkpoints]
-    mcfg = sc.mission.model_copy(update={"checkpoint_list": cps, "radius_m": mission.radius_m, "checkpoints": None})
-    clock = sc.clock.model_copy(update={"mode": opts.clock, "speed": opts.speed if opts.clock == "fast" else 1.0})
-    update: dict[str, Any] = {"mission": mcfg, "clock": clock}
-    if opts.camera_scale != 1.0:
-        update["robot"] = sc.robot.model_copy(update={"front_camera_scale": opts.camera_scale})
-    if opts.seed is not None:
-        update["world"] = sc.world.model_copy(update={"seed": opts.seed})
-    return sc.model_copy(update=update)
+    return mission_scenario(
+        mission, scenario=opts.scenario, clock=opts.clock, speed=opts.speed, seed=opts.seed,
+        camera_scale=opts.camera_scale,
+    )  # fmt: skip
 
 
 def progress_line(info: CycleInfo, nav: Navigator) -> str:
@@ -146,17 +91,8 @@ async def _run_mission(
         from genie.evaluation.simclock import SimStepClock
 
         clock = SimStepClock(url)
-    model = build_model(opts, url if sim is not None else None)
-    lamp = 1 if scenario is not None and _is_dark(scenario) else None
-    cfg = NavigatorConfig(
-        control=ControlConfig(mode=opts.control),
-        planner=PlannerConfig(strategy=opts.strategy),
-        time_limit_s=limit,
-        checkpoints=CheckpointConfig(radius_m=mission.radius_m),
-        lamp=lamp,
-    )
-    if opts.navigator:
-        cfg = cfg.with_overrides(opts.navigator)
+    model = build_model(opts.perception, opts.samtp_checkpoint, url if sim is not None else None)
+    cfg = opts.navigator_config(mission, limit, 1 if scenario is not None and is_dark(scenario) else None)
     targets = [Target(c.sequence, c.latitude, c.longitude, mission.radius_for(c), c.name) for c in mission.checkpoints]
     out = Path(opts.out_dir) if opts.out_dir else None
     rover = EarthRoverClient(url, timeout_s=30.0 if clock is not None else 5.0)
@@ -254,13 +190,6 @@ def _json_default(o: Any) -> Any:
     if isinstance(o, np.ndarray):
         return o.tolist()
     return str(o)
-
-
-def _is_dark(scenario) -> bool:
-    from genie.sim.scenarios import hours
-
-    h = hours(scenario.environment.time_of_day)
-    return h < 6.5 or h > 20.0
 
 
 def run_mission(

@@ -24,7 +24,7 @@ from missions import Mission, MissionCheckpoint
 
 def mission_from_scenario(name_or_path: str, seed: int | None = None) -> Mission:
     """A mission whose checkpoints are the scenario's own (what ``genie sim`` serves)."""
-    from genie.commands.sim import resolve_scenario
+    from genie.sim.catalog import resolve_scenario
     from genie.sim.simulator import build_world
 
     sc = resolve_scenario(name_or_path)

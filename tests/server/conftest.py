@@ -226,7 +226,7 @@ def fresh_server(tmp_path) -> Iterator[LiveServer]:
 @functools.cache
 def campus_start() -> tuple[float, float, float, Any]:
     """The campus-loop scenario's start ``(east_m, north_m, yaw_rad, frame)`` (building the world takes seconds)."""
-    from genie.commands.sim import resolve_scenario
+    from genie.sim.catalog import resolve_scenario
     from genie.sim.simulator import build_world
 
     world = build_world(resolve_scenario("01_campus_loop"))

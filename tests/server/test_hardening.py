@@ -21,7 +21,7 @@ from websockets.sync.client import connect
 
 from backend.db import DatabaseMissing, make_engine, upgrade
 from backend.main import create_app
-from backend.services.run_manager import DbWriter
+from backend.services.run import DbWriter
 from tests.server.conftest import AUTH, TOKEN, serve, settings_for
 
 ALIAS_BOMB = (

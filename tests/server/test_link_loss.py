@@ -19,7 +19,7 @@ import pytest
 from websockets.sync.client import connect
 
 import backend.routes.runs as runs_route
-from backend.services.run_manager import RunOptions
+from genie.evaluation.options import RunOptions
 from tests.server.conftest import serve, settings_for
 from tests.server.procs import REPO, free_port, scenario_without_watchdog, start_sim, wait_for
 

@@ -233,6 +233,13 @@ def test_live_stream_hello_telemetry_plan_frames_and_a_slow_client(server: LiveS
             30,
             "frames, telemetry and plans",
         )
+        # every JSON message the stream sent is one of the declared live message models
+        from backend.live_messages import LIVE_MESSAGE
+
+        LIVE_MESSAGE.validate_python(hello)
+        for raw in reader.since(t0):
+            if isinstance(raw, str):
+                LIVE_MESSAGE.validate_python(json.loads(raw))
         # telemetry: the pose in the mission's map frame (the scenario origin: the start is at about -45, -38)
         tel = reader.json_since(t0, "telemetry")
         assert len(tel) >= 3

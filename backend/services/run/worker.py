@@ -3,7 +3,7 @@
 Why a process: the control loop must keep its rate and the stop path must act whatever the API is doing
 (uploads, many polling browsers, a slow socket, a stuck database). In the server's interpreter every one
 of those competes for the same lock and event loop; here nothing but the run does. The server talks to the
-worker through :mod:`backend.services.run_channel` only.
+worker through :mod:`backend.services.run.channel` only.
 
 Safety: every way out ends in a stop command to the rover — the navigator's own on cancel, error or end,
 one more on a fresh connection after it, on SIGTERM / SIGINT / SIGHUP, and when the server goes away (its
@@ -15,106 +15,28 @@ from __future__ import annotations
 import asyncio
 import contextlib
 import logging
-import math
 import os
-import queue
 import signal
 import sys
 import threading
 import time
-from dataclasses import dataclass, replace
+from dataclasses import replace
 from multiprocessing.connection import Connection
 from typing import Any
 
-import numpy as np
-
-from backend.services import run_channel as ch
-from backend.services.overlays import FRAME_BEV, FRAME_CAMERA, bev_jpeg, camera_jpeg, plan_message
 from backend.services.rerun_viewer import stream_live
-from genie.geometry.geo import LocalFrame
-from genie.geometry.robots import RobotProfile
-from genie.navigation import CycleInfo, Navigator, NavigatorConfig, RunResult, Target
-from genie.navigation.config import CheckpointConfig
-from genie.navigation.control.commands import Command, ControlConfig
-from genie.planning import PlannerConfig
+from backend.services.run import channel as ch
+from backend.services.run.media import MediaThread
+from backend.services.run.reports import ReportSender, plain
+from backend.services.run.spec import FINAL_STATUS, WorkerSpec
+from backend.services.run.telemetry import MissionFrame
+from genie.navigation import CycleInfo, Navigator, RunResult, Target
+from genie.navigation.control import Command
+from genie.perception.factory import build_model
+from genie.rover import EarthRoverClient
 from genie.rover.stop import stop_url
-from missions import Mission
 
 log = logging.getLogger("genie.run_worker")
-
-#: navigator result status → run status
-FINAL_STATUS = {
-    "completed": "completed",
-    "cancelled": "stopped",
-    "timeout": "timeout",
-    "stuck": "stuck",
-    "flipped": "flipped",
-    "error": "failed",
-    "lost_link": "paused",
-    "stale_frames": "paused",
-}
-
-#: droppable reports waiting for the pipe beyond this are dropped (the server is behind)
-MAX_BACKLOG = 16
-
-
-@dataclass(frozen=True)
-class WorkerSpec:
-    """Everything a worker needs, picklable: the mission, the prepared rover and the run's options."""
-
-    run_id: int
-    mission: Mission
-    frame_origin: tuple[float, float]
-    rover_url: str
-    profile: RobotProfile
-    scenario: str | None
-    lamp: int | None
-    strategy: str = "fusion"
-    control: str = "continuous"
-    perception: str = "classical"
-    samtp_checkpoint: str | None = None
-    live_fps: float = 5.0
-    teleop_deadman_s: float = 0.5
-    stop_retry_s: float = 1.0
-    navigator: dict | None = None  #: NavigatorConfig field overrides
-    recording_path: str | None = None
-    rerun_grpc_url: str | None = None
-    rover_id: str = "sim"
-    priority_boost: int = 5  #: lower the worker's nice value by this much where allowed (0 = leave it)
-
-
-class ReportSender:
-    """Sends reports from a thread of its own, so a server that is slow to read never blocks the loop."""
-
-    def __init__(self, conn: Connection) -> None:
-        self.conn = conn
-        self.q: queue.Queue[Any] = queue.Queue()
-        self.dropped = 0
-        self.broken = False
-        self.thread = threading.Thread(target=self._work, daemon=True, name="genie-reports")
-        self.thread.start()
-
-    def send(self, msg: Any) -> None:
-        if isinstance(msg, ch.DROPPABLE) and self.q.qsize() > MAX_BACKLOG:
-            self.dropped += 1
-            return
-        self.q.put(msg)
-
-    def close(self, timeout_s: float = 10.0) -> None:
-        self.q.put(None)
-        self.thread.join(timeout_s)
-
-    def _work(self) -> None:
-        while True:
-            msg = self.q.get()
-            if msg is None:
-                return
-            if self.broken:
-                continue
-            try:
-                self.conn.send(msg)
-            except (OSError, EOFError, ValueError):
-                self.broken = True  # the server is gone; the run cancels itself (see RunWorker._server_gone)
 
 
 class RunWorker:
@@ -138,11 +60,8 @@ class RunWorker:
         self._tasks: set[asyncio.Future] = set()
         self.recorder: Any = None
         self.rover: Any = None  #: the current segment's rover client
-        self.cfg: NavigatorConfig | None = None
-        self.projector: Any = None
-        self.gps_sigma_m = 0.0
-        self.media: queue.Queue = queue.Queue(maxsize=3)
-        self.media_thread = threading.Thread(target=self._media_main, daemon=True, name="genie-media")
+        self.frame = MissionFrame(spec.frame_origin, 0.0)
+        self.media = MediaThread(self.out, self.frame)
 
     # -- time -----------------------------------------------------------------------------------------------
 
@@ -219,7 +138,12 @@ class RunWorker:
 
     def _teleop_command(self) -> Command | None:
         tp, hold = self.teleop, self.hold
-        if hold is None or not hold.teleop or tp is None or time.monotonic() - tp[2] > self.spec.teleop_deadman_s:
+        if (
+            hold is None
+            or not hold.teleop
+            or tp is None
+            or time.monotonic() - tp[2] > self.spec.supervision.teleop_deadman_s
+        ):
             return None  # dead man: a stop
         return Command(tp[0], tp[1], "teleop")
 
@@ -250,7 +174,7 @@ class RunWorker:
         for sig in (signal.SIGTERM, signal.SIGINT, signal.SIGHUP):
             self.loop.add_signal_handler(sig, self.cancel)
         threading.Thread(target=self._read_directives, daemon=True, name="genie-directives").start()
-        self.media_thread.start()
+        self.media.start()
         final = ("failed", "the run worker ended unexpectedly")
         try:
             final = await self._drive()
@@ -259,8 +183,7 @@ class RunWorker:
             # deliver it after the stop) or a lost stop must not leave the rover driving once the run has ended
             await asyncio.sleep(0.3)
             await asyncio.to_thread(stop_url, self.spec.rover_url)
-            self.media.put(None)
-            self.media_thread.join(timeout=10)
+            self.media.close()
             if self.recorder is not None:
                 with contextlib.suppress(Exception):
                     self.recorder.close()
@@ -269,34 +192,21 @@ class RunWorker:
             self.out.close()
 
     async def _drive(self) -> tuple[str, str]:
-        from genie.evaluation.runner import RunOptions as EvalOptions
-        from genie.evaluation.runner import build_model
-        from genie.rover import EarthRoverClient
-
-        spec, mission = self.spec, self.spec.mission
+        spec, mission, opts = self.spec, self.spec.mission, self.spec.options
         try:
-            model = await asyncio.to_thread(
-                build_model, EvalOptions(perception=spec.perception, samtp_checkpoint=spec.samtp_checkpoint), None
-            )
+            model = await asyncio.to_thread(build_model, opts.perception, opts.samtp_checkpoint)
         except Exception as exc:
             self.event("start_failed", {"error": f"{type(exc).__name__}: {exc}"})
             return "failed", f"could not start: {exc}"
         rules_limit = mission.time_limit_s
-        cfg = NavigatorConfig(
-            control=ControlConfig(mode=spec.control),
-            planner=PlannerConfig(strategy=spec.strategy),
-            time_limit_s=rules_limit,
-            checkpoints=CheckpointConfig(radius_m=mission.radius_m),
-            lamp=spec.lamp,
-        )
-        if spec.navigator:
-            cfg = cfg.with_overrides(spec.navigator)
+        cfg = opts.navigator_config(mission, rules_limit, spec.lamp)
         targets = [
             Target(c.sequence, c.latitude, c.longitude, mission.radius_for(c), c.name) for c in mission.checkpoints
         ]
-        self.cfg, self.projector = cfg, cfg.bev_projector(spec.profile)
-        self.gps_sigma_m = cfg.localization.gps_sigma_m
-        self.recorder = self._make_recorder(self.projector)
+        projector = cfg.bev_projector(spec.profile)
+        self.frame.gps_sigma_m = cfg.localization.gps_sigma_m
+        self.recorder = self.media.recorder = self._make_recorder(projector)
+        self.media.projector = projector
         self.event("run_start", {"rover": spec.rover_id, "url": spec.rover_url, "scenario": spec.scenario})
         reached = 0
         final: tuple[str, str] | None = None
@@ -366,7 +276,7 @@ class RunWorker:
             while not self.cancelled:
                 if await asyncio.to_thread(stop_url, self.spec.rover_url):
                     break
-                await asyncio.sleep(self.spec.stop_retry_s)
+                await asyncio.sleep(self.spec.supervision.stop_retry_s)
             if self.cancelled:
                 return
             self._resume.clear()
@@ -408,7 +318,7 @@ class RunWorker:
             with contextlib.suppress(Exception):
                 self.recorder.event({**ev, "t": t})
         data = {k: v for k, v in ev.items() if k not in ("t", "event")}
-        self.event(ev.get("event", "?"), _plain(data), t=t)
+        self.event(ev.get("event", "?"), plain(data), t=t)
 
     def _on_cycle(self, info: CycleInfo) -> None:
         """Per perception cycle: reports and the media hand-off; nothing here waits."""
@@ -417,56 +327,18 @@ class RunWorker:
             return
         t = self.elapsed_before + info.t
         now = time.monotonic()
+        st = nav.status()
         if now - self._last_traj >= 1.0:
             self._last_traj = now
             self._report_trajectory(nav)
             self._clock()
         if now - self._last_tel >= 0.2:
             self._last_tel = now
-            self.out.send(ch.HubMessage(self._telemetry(t, info, nav)))
-        frames = self.live and now - self._last_live >= 1.0 / self.spec.live_fps
+            self.out.send(ch.HubMessage(self.frame.telemetry(t, info, st, self.out.dropped)))
+        frames = self.live and now - self._last_live >= 1.0 / self.spec.supervision.live_fps
         if frames:
             self._last_live = now
-        with contextlib.suppress(queue.Full):  # the media thread is behind: drop this cycle, never wait
-            self.media.put_nowait((t, info, nav, frames))
-
-    def _media_main(self) -> None:
-        """Rerun logging and JPEG encoding of the live camera / BEV frames, beside the control loop."""
-        while True:
-            item = self.media.get()
-            if item is None:
-                return
-            t, info, nav, frames = item
-            if self.recorder is not None:
-                try:
-                    self.recorder.cycle(replace(info, t=t))
-                except Exception:
-                    log.exception("recording failed")
-            if not frames:
-                continue
-            self.out.send(
-                ch.HubMessage(plan_message(t, info.plan, info.goal_xy_m, route_enu=self._route_enu(nav, info)))
-            )
-            try:
-                cam = camera_jpeg(info.frame.image, info.traversability, self.projector, info.plan)
-                self.out.send(ch.Frame(FRAME_CAMERA, cam))
-                self.out.send(ch.Frame(FRAME_BEV, bev_jpeg(info.bev, self.projector, info.plan)))
-            except Exception:
-                log.exception("live frame encoding failed")
-
-    # -- frames and messages ----------------------------------------------------------------------------------
-
-    def mission_enu(self, src: LocalFrame, east_m: Any, north_m: Any) -> tuple[Any, Any]:
-        """Points in a navigator's own ENU frame → the mission's ENU frame, the one the API and the map use."""
-        lat, lon, _alt = src.to_geodetic(east_m, north_m)
-        return LocalFrame(*self.spec.frame_origin).to_enu(lat, lon)
-
-    def _route_enu(self, nav: Navigator, info: CycleInfo) -> np.ndarray | None:
-        route, src = info.route_xy, nav.status().frame
-        if route is None or src is None or len(route) < 2:
-            return None
-        e, n = self.mission_enu(src, route[:, 0], route[:, 1])
-        return np.stack([np.asarray(e, float), np.asarray(n, float)], axis=1)
+        self.media.offer(t, info, st, frames)
 
     def _report_trajectory(self, nav: Navigator) -> None:
         """The segment's trajectory points not reported yet, in run time and the mission's ENU frame."""
@@ -475,74 +347,7 @@ class RunWorker:
         if not points or src is None:
             return
         self._sent_points += len(points)
-        arr = np.asarray(points, float)
-        e, n = self.mission_enu(src, arr[:, 1], arr[:, 2])
-        t = arr[:, 0] + self.segment_offset
-        pts = [
-            [round(float(a), 2), round(float(b), 2), round(float(c), 2), round(float(d), 4)]
-            for a, b, c, d in zip(t, np.atleast_1d(e), np.atleast_1d(n), arr[:, 3], strict=True)
-        ]
-        self.out.send(ch.Trajectory(pts))
-
-    def _telemetry(self, t: float, info: CycleInfo, nav: Navigator) -> dict:
-        st = nav.status()
-        msg: dict[str, Any] = {
-            "type": "telemetry",
-            "t": round(t, 2),
-            "target_index": st.target_index,
-            "command": {
-                "linear": round(st.command_linear, 3),
-                "angular": round(st.command_angular, 3),
-                "reason": st.command_reason,
-            },
-            "frame_age_s": round(max(0.0, st.rover_time - info.frame.timestamp), 3),
-            "cycle_ms": None if st.last_cycle_ms is None else round(st.last_cycle_ms, 1),
-            "reports_dropped": self.out.dropped,
-        }
-        d = st.distance_to_go_m
-        msg["distance_to_go_m"] = None if d is None else round(d, 2)
-        p = info.pose
-        if p is not None and st.frame is not None:
-            e, n = self.mission_enu(st.frame, p.east_m, p.north_m)
-            msg.update(
-                east_m=round(float(e), 2),
-                north_m=round(float(n), 2),
-                yaw_rad=round(p.yaw_rad, 4),
-                heading_deg=round((90.0 - math.degrees(p.yaw_rad)) % 360.0, 1),
-                speed_mps=round(p.speed_mps, 2),
-                position_sigma_m=round(p.position_sigma_m, 2),
-            )
-        tel = st.telemetry
-        if tel is not None:
-            msg.update(battery=tel.battery, signal_level=tel.signal_level, orientation_deg=tel.orientation_deg)
-            if tel.has_fix:
-                ge, gn = LocalFrame(*self.spec.frame_origin).to_enu(tel.latitude, tel.longitude)
-                msg["gps"] = {
-                    "lat": tel.latitude,
-                    "lon": tel.longitude,
-                    "east_m": round(float(ge), 2),
-                    "north_m": round(float(gn), 2),
-                    "sigma_m": self.gps_sigma_m,
-                    "signal": tel.gps_signal,
-                }
-            else:
-                msg["gps"] = None
-        return _plain(msg)
-
-
-def _plain(o: Any) -> Any:
-    """JSON-ready data (numpy scalars and arrays become numbers and lists) before it crosses the pipe."""
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    if isinstance(o, dict):
-        return {str(k): _plain(v) for k, v in o.items()}
-    if isinstance(o, list | tuple):
-        return [_plain(v) for v in o]
-    if o is None or isinstance(o, str | int | float | bool):
-        return o
-    return str(o)
+        self.out.send(ch.Trajectory(self.frame.trajectory(points, src, self.segment_offset)))
 
 
 def raise_priority(boost: int, what: str) -> None:
@@ -562,7 +367,7 @@ def worker_main(spec: WorkerSpec, cmds: Connection, reports: Connection) -> None
     logging.getLogger("httpx").setLevel(logging.WARNING)
     os.umask(0o077)  # recordings are the operator's, not every local user's
     sys.setswitchinterval(0.001)  # the directive thread (e-stop) gets its turn within a millisecond
-    raise_priority(spec.priority_boost, f"run worker {spec.run_id}")
+    raise_priority(spec.supervision.priority_boost, f"run worker {spec.run_id}")
     try:
         asyncio.run(RunWorker(spec, cmds, reports).main())
     except BaseException as exc:  # the worker itself failed: the rover must still stop

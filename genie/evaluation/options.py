@@ -1,0 +1,44 @@
+"""How a mission run drives: the one options type the CLI (``genie mission run``), the evaluation suite
+and the server's run workers share, and the navigator config it makes."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from genie.navigation.config import CheckpointConfig, NavigatorConfig
+from genie.navigation.control import ControlConfig
+from genie.planning import PlannerConfig
+from missions import Mission
+
+
+@dataclass
+class RunOptions:
+    rover_url: str | None = None  #: None = the built-in simulator with the mission's scenario
+    perception: str = "classical"  #: one of :data:`genie.perception.factory.PERCEPTIONS`
+    samtp_checkpoint: str | None = None
+    strategy: str = "fusion"
+    control: str = "continuous"
+    scenario: str | None = None  #: override the mission's scenario (bundled name or file)
+    clock: str = "lockstep"  #: simulator clock: lockstep | fast | realtime
+    speed: float = 8.0  #: for clock fast
+    seed: int | None = None  #: override the scenario's world seed
+    robot: str = "earth_rover_zero"  #: profile for a real rover (the simulator's scenario names its own)
+    time_limit_s: float | None = None  #: default: the mission's, else the rule file's
+    out_dir: str | None = None  #: run record (JSON) and recording (.rrd) go here; None = nothing written
+    rrd: bool = True
+    vlm: Any = None
+    navigator: dict = field(default_factory=dict)  #: NavigatorConfig overrides (see ``with_overrides``)
+    camera_scale: float = 1.0  #: built-in simulator: render the front camera at this fraction of its size
+
+    def navigator_config(self, mission: Mission, time_limit_s: float | None, lamp: int | None) -> NavigatorConfig:
+        """The navigator's config for this mission: control mode, planner strategy, time limit, the
+        mission's checkpoint radius, the lamp, then the overrides."""
+        cfg = NavigatorConfig(
+            control=ControlConfig(mode=self.control),  # type: ignore[arg-type]
+            planner=PlannerConfig(strategy=self.strategy),
+            time_limit_s=time_limit_s,
+            checkpoints=CheckpointConfig(radius_m=mission.radius_m),
+            lamp=lamp,
+        )
+        return cfg.with_overrides(self.navigator) if self.navigator else cfg
