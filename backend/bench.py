@@ -179,9 +179,9 @@ class _Server:
     def __init__(self, data_dir: Path) -> None:
         import uvicorn
 
-        from backend.http_protocol import server_config
+        from backend.core.http_protocol import server_config
+        from backend.core.settings import Settings
         from backend.main import create_app
-        from backend.settings import Settings
 
         # public reads unthrottled: the load here is the full load eight clients can make, not what the
         # per-client rate limit would let through

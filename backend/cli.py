@@ -31,8 +31,8 @@ def run(args: argparse.Namespace) -> int:
 
     import uvicorn
 
+    from backend.core.settings import Settings
     from backend.main import create_app
-    from backend.settings import Settings
 
     if args.data_dir:
         os.environ["GENIE_DATA_DIR"] = args.data_dir
@@ -62,7 +62,7 @@ def run(args: argparse.Namespace) -> int:
     print(f"genie serve: API docs http://{shown}:{args.port}/api/docs", flush=True)
     if args.open:
         threading.Timer(2.0, lambda: webbrowser.open(url)).start()
-    from backend.http_protocol import server_config
+    from backend.core.http_protocol import server_config
 
     _raise_fd_limit()
     # SIGHUP (the terminal closed) ends the server as SIGTERM does: every run stops its rover first

@@ -84,8 +84,8 @@ class PlanMsg(_Msg):
     type: Literal["plan"] = "plan"
     t: float
     status: str | None
-    candidates: list[Polyline]
-    branches: list[Polyline]
+    candidates: list[Polyline | None]  #: None where a path has fewer than two points
+    branches: list[Polyline | None]
     chosen: Polyline | None
     goal_xy_m: list[float] | None
     route: Polyline | None = None
@@ -112,9 +112,11 @@ class RunStateMsg(_Msg):
 class AttentionMsg(_Msg):
     """The navigator asks for an intervention (recovery exhausted), with where it stands."""
 
-    model_config = ConfigDict(extra="allow")
     type: Literal["attention"] = "attention"
     message: str
+    east_m: float  #: in the navigator's frame
+    north_m: float
+    checkpoint: int  #: the checkpoint it was driving to (1-based)
 
 
 class ScoreMsg(ScoreOut):  # type: ignore[misc, valid-type]

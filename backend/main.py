@@ -11,31 +11,26 @@ import asyncio
 import logging
 from collections.abc import AsyncIterator
 from contextlib import asynccontextmanager
-from pathlib import Path
 
-from fastapi import FastAPI, HTTPException, Request
-from fastapi.exceptions import RequestValidationError
+from fastapi import FastAPI
 from fastapi.middleware.cors import CORSMiddleware
-from fastapi.openapi.docs import get_swagger_ui_html
-from fastapi.responses import FileResponse, HTMLResponse, JSONResponse
-from fastapi.staticfiles import StaticFiles
-from sqlalchemy.exc import DataError, OperationalError
+from sqlalchemy.engine import Engine
 from sqlmodel import Session, select
-from starlette.exceptions import HTTPException as StarletteHTTPException
 
-from backend.db import check_not_replaced, make_engine, note_database, upgrade
-from backend.middleware import RequestGuard
+from backend.api.errors import install_error_handlers
+from backend.api.middleware import RequestGuard
+from backend.api.pages import install_pages
+from backend.api.routes import interventions, live, missions, rovers, runs, system
+from backend.core.db import check_not_replaced, make_engine, note_database, upgrade
+from backend.core.settings import Settings
 from backend.models import Mission
-from backend.routes import interventions, live, missions, rovers, runs, system
 from backend.services import parse_sandbox
 from backend.services.missions import UploadError, parse_upload, to_row
 from backend.services.rovers import RoverSlot, SdkRover, SimRover
 from backend.services.run import RunManager, mark_interrupted
-from backend.settings import REPO_ROOT, Settings
 from genie.rover.stop import stop_url
 
 log = logging.getLogger("genie.server")
-FRONTEND = REPO_ROOT / "frontend"
 VERSION = "0.1.0"
 
 
@@ -56,15 +51,6 @@ def _load_demo(engine, settings: Settings) -> None:  # type: ignore[no-untyped-d
         s.commit()
 
 
-def _swagger_ui_files() -> Path | None:
-    try:
-        import swagger_ui
-    except ImportError:
-        return None
-    d = Path(swagger_ui.__file__).resolve().parent / "static"
-    return d if (d / "swagger-ui-bundle.js").is_file() else None
-
-
 def _share_the_interpreter(api_threads: int) -> None:
     """Keep the event loop (the e-stop, the sockets) responsive while request handlers use the CPU.
 
@@ -79,11 +65,9 @@ def _share_the_interpreter(api_threads: int) -> None:
     sys.setswitchinterval(0.001)
 
 
-def create_app(settings: Settings | None = None, *, start_simulator: bool = True) -> FastAPI:
-    settings = settings or Settings()
-    settings.data_dir.mkdir(parents=True, exist_ok=True)
-    check_not_replaced(settings.db_url, settings.data_dir)
-    engine = make_engine(settings.db_url)
+def _lifespan(settings: Settings, engine: Engine, start_simulator: bool):  # type: ignore[no-untyped-def]
+    """Start: migrate, mark runs a dead server left active, load the demo mission, start the rovers, the
+    viewer and the run manager. Stop: every run ends with a stop command, then the database is flushed."""
 
     @asynccontextmanager
     async def lifespan(app: FastAPI) -> AsyncIterator[None]:
@@ -114,6 +98,17 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
         finally:
             await asyncio.to_thread(manager.shutdown)
             engine.dispose()
+
+    return lifespan
+
+
+def create_app(settings: Settings | None = None, *, start_simulator: bool = True) -> FastAPI:
+    settings = settings or Settings()
+    settings.data_dir.mkdir(parents=True, exist_ok=True)
+    check_not_replaced(settings.db_url, settings.data_dir)
+    engine = make_engine(settings.db_url)
+
+    lifespan = _lifespan(settings, engine, start_simulator)
 
     body_limit = settings.max_upload_bytes + 64 * 1024  # the largest upload plus its multipart framing
     app = FastAPI(
@@ -148,61 +143,10 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
         read_burst=settings.read_burst,
     )
 
-    @app.exception_handler(RequestValidationError)
-    async def _invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:
-        parts = []
-        for e in exc.errors():
-            loc = ".".join(str(p) for p in e.get("loc", ()) if p not in ("body",))
-            parts.append(f"{loc}: {e.get('msg')}" if loc else str(e.get("msg")))
-        return JSONResponse({"detail": "; ".join(parts) or "invalid request"}, status_code=422)
-
-    @app.exception_handler(StarletteHTTPException)
-    async def _http(_request: Request, exc: StarletteHTTPException) -> JSONResponse:
-        detail = exc.detail
-        if exc.status_code == 413 and detail == "Content Too Large":  # a chunked body counted past the limit
-            detail = f"request body too large: more than {body_limit} bytes"
-        return JSONResponse({"detail": detail}, status_code=exc.status_code, headers=getattr(exc, "headers", None))
-
-    @app.exception_handler(OperationalError)
-    async def _db_down(_request: Request, exc: OperationalError) -> JSONResponse:
-        reason = str(getattr(exc, "orig", exc)).splitlines()[0][:200]
-        return JSONResponse({"detail": f"database unavailable: {reason}"}, status_code=503)
-
-    @app.exception_handler(OverflowError)
-    @app.exception_handler(DataError)
-    async def _out_of_range(_request: Request, _exc: Exception) -> JSONResponse:
-        # an id / number beyond the database's 64-bit integers (SQLite: OverflowError, Postgres: DataError)
-        return JSONResponse({"detail": "a number in the request is out of range"}, status_code=422)
+    install_error_handlers(app, body_limit)
 
     for r in (system, missions, runs, interventions, rovers, live):
         app.include_router(r.router)
 
-    docs_assets = _swagger_ui_files()
-    if docs_assets is not None:
-        app.mount("/api/docs-assets", StaticFiles(directory=docs_assets), name="docs-assets")
-
-    @app.get("/api/docs", include_in_schema=False)
-    def api_docs() -> HTMLResponse:
-        """Swagger UI from this machine's files: the page works offline and loads nothing from a CDN on the
-        origin where the dashboard keeps its token."""
-        if docs_assets is None:
-            raise HTTPException(404, "API docs need the swagger-ui-py package; the schema is at /api/openapi.json")
-        return get_swagger_ui_html(
-            openapi_url="/api/openapi.json",
-            title="GeNIE Mission Control API",
-            swagger_js_url="/api/docs-assets/swagger-ui-bundle.js",
-            swagger_css_url="/api/docs-assets/swagger-ui.css",
-            swagger_favicon_url="/api/docs-assets/favicon-32x32.png",
-        )
-
-    if (FRONTEND / "index.html").is_file():
-        app.mount("/static", StaticFiles(directory=FRONTEND), name="static")
-
-    @app.get("/", include_in_schema=False)
-    def index() -> FileResponse:
-        page = FRONTEND / "index.html"
-        if not page.is_file():
-            raise HTTPException(404, "the dashboard is not installed (frontend/index.html)")
-        return FileResponse(page, headers={"Cache-Control": "no-cache"})
-
+    install_pages(app)
     return app

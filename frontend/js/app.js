@@ -4,7 +4,7 @@
 import { auth, checkAuth, config, get, loadConfig, onAuthChange, post, setToken, takeTokenFromUrl } from "./api.js";
 import * as history from "./pages/history.js";
 import * as missions from "./pages/missions.js";
-import * as run from "./pages/run.js";
+import * as run from "./pages/run/index.js";
 import { $, $$, toast, typingTarget } from "./util.js";
 
 const VIEWS = { missions: "#view-missions", run: "#view-run", history: "#view-history" };

@@ -27,11 +27,20 @@ export class Teleop {
     this.moving = false;
     this.sent = 0;
     this.cmd = { linear: 0, angular: 0 };
-    const releaseAll = () => this.releaseAll();
-    window.addEventListener("blur", releaseAll);
-    document.addEventListener("visibilitychange", () => {
-      if (document.hidden) releaseAll();
-    });
+    this._onBlur = () => this.releaseAll();
+    this._onVisibility = () => {
+      if (document.hidden) this.releaseAll();
+    };
+    window.addEventListener("blur", this._onBlur);
+    document.addEventListener("visibilitychange", this._onVisibility);
+  }
+
+  /** The page that drove with this is gone: disable it (a stop goes out if it was moving) and stop
+   * listening to the window. */
+  dispose() {
+    this.setEnabled(false);
+    window.removeEventListener("blur", this._onBlur);
+    document.removeEventListener("visibilitychange", this._onVisibility);
   }
 
   static isTeleopKey(code) {

@@ -66,6 +66,18 @@ export function summarize(data) {
     .join(" ");
 }
 
+/** One line of an event log (live page and History), newest first by `data-event-id`. */
+export function eventItem(ev) {
+  const t = Number.isFinite(ev.t) ? duration(ev.t) : "";
+  return el(
+    "li",
+    { class: `ev ev-${String(ev.kind).replace(/[^a-z0-9_-]/gi, "")}`, dataset: { testid: "event", kind: ev.kind, eventId: ev.id } },
+    el("span", { class: "ev-t" }, t),
+    el("span", { class: "ev-kind" }, ev.kind),
+    el("span", { class: "ev-data" }, summarize(ev.data)),
+  );
+}
+
 const ACTIVE = new Set(["starting", "running", "paused"]);
 export const isActiveStatus = (status) => ACTIVE.has(status);
 

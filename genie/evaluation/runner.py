@@ -24,11 +24,12 @@ import numpy as np
 from genie.evaluation.options import RunOptions
 from genie.evaluation.signal_stop import SignalStop, confirm_stop
 from genie.geometry.robots import get_profile
-from genie.navigation import CycleInfo, Navigator, Target
+from genie.navigation import CycleInfo, Navigator, RunResult, Target
 from genie.perception.factory import build_model
 from genie.rover import EarthRoverClient
 from genie.sim.catalog import is_dark, mission_scenario
 from missions import Mission, load_rules, score_run
+from missions.scoring import ScoreBreakdown
 
 
 def scenario_for(mission: Mission, opts: RunOptions):
@@ -102,19 +103,7 @@ async def _run_mission(
         from genie.viz.recording import make_recorder
 
         recorder = make_recorder(out / "run.rrd", nav.projector)
-    last = [-1.0]
-
-    def on_cycle(info: CycleInfo) -> None:
-        if recorder is not None:
-            if info.t < 1.0 and nav.status().frame is not None:
-                recorder.checkpoints(np.array([nav.checkpoint_world(i) for i in range(len(nav.targets))], float))
-            recorder.cycle(info)
-        if progress is not None and info.t - last[0] >= 1.0:
-            last[0] = info.t
-            progress(progress_line(info, nav))
-
-    nav.on_cycle = on_cycle
-    nav.on_event = recorder.event if recorder is not None else None
+    _listen(nav, recorder, progress)
     wall0 = time.perf_counter()
     truth: dict[str, Any] | None = None
     stop_check: dict[str, Any] | None = None
@@ -123,12 +112,7 @@ async def _run_mission(
         if sim is not None:
             if clock is not None:
                 await clock.sleep(0.5)  # let the final stop reach the simulated rover
-            async with httpx.AsyncClient(base_url=url, timeout=30) as h:
-                st = (await h.get("/sim/state")).json()
-            truth = {k: st[k] for k in ("east_m", "north_m", "collisions", "flipped", "flip_reason", "odometer_m")}
-            truth["final_speed_mps"] = st["speed_mps"]
-            truth["final_command"] = st["command"]
-            truth["watchdog_stops"] = st["watchdog_stops"]
+            truth = await _sim_truth(url)
         if stopper.signum is not None:
             # the navigator's own stop went through its client; one more on a fresh connection, checked,
             # is what the operator is told about
@@ -145,20 +129,7 @@ async def _run_mission(
         if server is not None:
             server.stop()
     wall = time.perf_counter() - wall0
-    flipped = bool(result.flipped or (truth or {}).get("flipped", False))
-    score = score_run(
-        rules,
-        mission.points,
-        len(mission.checkpoints) if not result.sdk_mission else max(result.checkpoints_total, 1),
-        min(result.checkpoints_reached, len(mission.checkpoints))
-        if not result.sdk_mission
-        else result.checkpoints_reached,
-        interventions=0,
-        flipped=flipped,
-        elapsed_s=result.elapsed_s,
-        reached_times_s=result.reached_times_s,
-        time_limit_s=limit,
-    )
+    score = _score(rules, mission, result, truth, limit)
     record = {
         "kind": "genie.mission_run",
         "version": 1,
@@ -176,12 +147,61 @@ async def _run_mission(
         "files": {},
     }
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        if recorder is not None and getattr(recorder, "path", None):
-            record["files"]["rrd"] = str(recorder.path)
-        record["files"]["record"] = str(out / "run.json")
-        (out / "run.json").write_text(json.dumps(record, indent=1, default=_json_default))
+        _write_record(record, out, recorder)
     return record
+
+
+async def _sim_truth(url: str) -> dict[str, Any]:
+    """What the simulator knows and the navigator does not: where the rover really is, its collisions."""
+    async with httpx.AsyncClient(base_url=url, timeout=30) as h:
+        st = (await h.get("/sim/state")).json()
+    truth = {k: st[k] for k in ("east_m", "north_m", "collisions", "flipped", "flip_reason", "odometer_m")}
+    truth["final_speed_mps"] = st["speed_mps"]
+    truth["final_command"] = st["command"]
+    truth["watchdog_stops"] = st["watchdog_stops"]
+    return truth
+
+
+def _score(rules: Any, mission: Mission, result: RunResult, truth: dict | None, limit: float | None) -> ScoreBreakdown:
+    """The ERC score of the run: the mission's checkpoints, or the SDK's when the rover had its own mission."""
+    flipped = bool(result.flipped or (truth or {}).get("flipped", False))
+    sdk = result.sdk_mission
+    return score_run(
+        rules,
+        mission.points,
+        len(mission.checkpoints) if not sdk else max(result.checkpoints_total, 1),
+        min(result.checkpoints_reached, len(mission.checkpoints)) if not sdk else result.checkpoints_reached,
+        interventions=0,
+        flipped=flipped,
+        elapsed_s=result.elapsed_s,
+        reached_times_s=result.reached_times_s,
+        time_limit_s=limit,
+    )
+
+
+def _listen(nav: Navigator, recorder: Any, progress: Callable[[str], None] | None) -> None:
+    """Cycles and events go to the recording, and one progress line a simulated second to ``progress``."""
+    last = [-1.0]
+
+    def on_cycle(info: CycleInfo) -> None:
+        if recorder is not None:
+            if info.t < 1.0 and nav.status().frame is not None:
+                recorder.checkpoints(np.array([nav.checkpoint_world(i) for i in range(len(nav.targets))], float))
+            recorder.cycle(info)
+        if progress is not None and info.t - last[0] >= 1.0:
+            last[0] = info.t
+            progress(progress_line(info, nav))
+
+    nav.on_cycle = on_cycle
+    nav.on_event = recorder.event if recorder is not None else None
+
+
+def _write_record(record: dict[str, Any], out: Path, recorder: Any) -> None:
+    out.mkdir(parents=True, exist_ok=True)
+    if recorder is not None and getattr(recorder, "path", None):
+        record["files"]["rrd"] = str(recorder.path)
+    record["files"]["record"] = str(out / "run.json")
+    (out / "run.json").write_text(json.dumps(record, indent=1, default=_json_default))
 
 
 def _json_default(o: Any) -> Any:

@@ -18,9 +18,9 @@ import httpx
 import pytest
 import uvicorn
 
-from backend.http_protocol import server_config
+from backend.core.http_protocol import server_config
+from backend.core.settings import Settings
 from backend.main import create_app
-from backend.settings import Settings
 
 TOKEN = "testtoken"
 AUTH = {"Authorization": f"Bearer {TOKEN}"}

@@ -1,7 +1,7 @@
 """Hostile and faulty input over real sockets: every answer is a clear 4xx, fast, and the server stays
 responsive; half-sent requests and connection floods are cut off; database faults are survived.
 
-The app runs under the same uvicorn configuration as ``genie serve`` (``backend.http_protocol``), with its
+The app runs under the same uvicorn configuration as ``genie serve`` (``backend.core.http_protocol``), with its
 limits shortened so the tests are quick.
 """
 
@@ -19,7 +19,7 @@ from sqlalchemy import event, text
 from sqlalchemy.exc import OperationalError
 from websockets.sync.client import connect
 
-from backend.db import DatabaseMissing, make_engine, upgrade
+from backend.core.db import DatabaseMissing, make_engine, upgrade
 from backend.main import create_app
 from backend.services.run import DbWriter
 from tests.server.conftest import AUTH, TOKEN, serve, settings_for

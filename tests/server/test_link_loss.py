@@ -18,7 +18,7 @@ import httpx
 import pytest
 from websockets.sync.client import connect
 
-import backend.routes.runs as runs_route
+import backend.api.routes.runs as runs_route
 from genie.evaluation.options import RunOptions
 from tests.server.conftest import serve, settings_for
 from tests.server.procs import REPO, free_port, scenario_without_watchdog, start_sim, wait_for

@@ -18,7 +18,7 @@ from sqlalchemy import Column, Integer, MetaData, inspect, text
 from sqlmodel import SQLModel
 
 import backend.models  # noqa: F401  (the tables on SQLModel.metadata)
-from backend.db import make_engine, upgrade
+from backend.core.db import make_engine, upgrade
 from tests.server.conftest import serve, settings_for
 from tests.server.procs import REPO, Postgres, postgres_unavailable, start_postgres, wait_for
 
@@ -49,7 +49,7 @@ def _head() -> str:
     from alembic.config import Config
     from alembic.script import ScriptDirectory
 
-    from backend.db import MIGRATIONS
+    from backend.core.db import MIGRATIONS
 
     cfg = Config()
     cfg.set_main_option("script_location", str(MIGRATIONS))

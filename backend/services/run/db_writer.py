@@ -16,7 +16,7 @@ from typing import Any
 from sqlalchemy.engine import Engine
 from sqlalchemy.exc import DBAPIError, OperationalError
 
-from backend.db import session_scope
+from backend.core.db import session_scope
 
 log = logging.getLogger(__name__)
 

@@ -11,7 +11,7 @@ from typing import Any
 from sqlalchemy.engine import Engine
 from sqlmodel import select
 
-from backend.db import session_scope
+from backend.core.db import session_scope
 from backend.live_messages import EventMsg, RunStateMsg, ScoreMsg
 from backend.models import ACTIVE_STATUSES, CheckpointEvent, Intervention, Run, RunEvent, utcnow
 from backend.services.live import LiveHub

@@ -3,9 +3,9 @@
 
 import { config, downloadWithAuth, get } from "../api.js";
 import { EnuMap, missionCheckpoints } from "../map.js";
-import { $, clear, duration, el, num, setStatusPill, when } from "../util.js";
-import { localTileUrl } from "./missions.js";
-import { eventItem, openViewer } from "./run.js";
+import { openViewer } from "../rerun.js";
+import { localTileUrl } from "../tiles.js";
+import { $, clear, duration, el, eventItem, num, setStatusPill, when } from "../util.js";
 
 let app = null;
 let map = null;

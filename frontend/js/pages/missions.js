@@ -3,6 +3,7 @@
 
 import { ApiError, api, auth, config, downloadWithAuth, get, onAuthChange, post } from "../api.js";
 import { EnuMap, missionCheckpoints } from "../map.js";
+import { localTileUrl } from "../tiles.js";
 import { $, clear, el, num, when } from "../util.js";
 
 let map = null;
@@ -201,19 +202,6 @@ function select(id, scroll = true) {
   map.set({ checkpoints: missionCheckpoints(m), origin: m.origin, trajectory: [], robot: null, gps: [], path: null });
   requestAnimationFrame(() => map.fit());
   updateControls();
-}
-
-export function localTileUrl(cfg) {
-  let enabled = true;
-  let override = "";
-  try {
-    override = localStorage.getItem("genie.tile_url") || "";
-    enabled = localStorage.getItem("genie.tile_enabled") !== "false";
-  } catch {
-    /* ignore */
-  }
-  if (!enabled) return null;
-  return override || cfg.tile_url || null;
 }
 
 export function applyTiles() {

@@ -8,12 +8,12 @@ from fastapi import APIRouter, HTTPException, Request, Response, UploadFile, sta
 from sqlmodel import Session, select
 from starlette.concurrency import run_in_threadpool
 
-from backend.deps import Read, SessionDep, SettingsDep, Write
+from backend.api.deps import Read, SessionDep, SettingsDep, Write
+from backend.api.views import mission_out
 from backend.models import ACTIVE_STATUSES, Mission, Run, utcnow
 from backend.schemas import Message, MissionOut
 from backend.services.missions import UploadError, to_row
 from backend.services.parse_sandbox import parse_isolated
-from backend.views import mission_out
 from missions import Mission as MissionSpec
 
 router = APIRouter(prefix="/api/missions", tags=["missions"])

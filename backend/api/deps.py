@@ -10,8 +10,8 @@ from fastapi import Depends, HTTPException, Request, WebSocket, status
 from fastapi.security import HTTPAuthorizationCredentials, HTTPBearer
 from sqlmodel import Session
 
+from backend.core.settings import Settings
 from backend.services.run import RunManager
-from backend.settings import Settings
 
 MISSING_TOKEN = "missing bearer token (Authorization: Bearer <GENIE_TOKEN>)"
 WRONG_TOKEN = "wrong token"

@@ -17,7 +17,7 @@ from dataclasses import dataclass, field
 
 from starlette.types import ASGIApp, Receive, Scope, Send
 
-from backend.deps import MISSING_TOKEN, WRONG_TOKEN, token_ok
+from backend.api.deps import MISSING_TOKEN, WRONG_TOKEN, token_ok
 
 MUTATING = frozenset({"POST", "PUT", "PATCH", "DELETE"})
 

@@ -4,8 +4,8 @@ from __future__ import annotations
 
 from fastapi import APIRouter, Request
 
-from backend.db import sqlite_path
-from backend.deps import Read, SettingsDep, Write
+from backend.api.deps import Read, SettingsDep, Write
+from backend.core.db import sqlite_path
 from backend.schemas import CONTROLS, PERCEPTIONS, STRATEGIES
 from missions import FORMATS
 

@@ -7,9 +7,9 @@ import contextlib
 from fastapi import APIRouter, HTTPException, status
 from sqlmodel import select
 
-from backend.deps import ManagerDep, SessionDep, Write
+from backend.api.deps import ManagerDep, SessionDep, Write
+from backend.api.routes.runs import get_run
 from backend.models import Intervention, utcnow
-from backend.routes.runs import get_run
 from backend.schemas import InterventionCreate, InterventionEnd, InterventionOut, Message, Teleop
 from backend.services.run import RunStateError
 

@@ -12,13 +12,13 @@ from sqlalchemy.orm import defer
 from sqlmodel import select
 from starlette.concurrency import run_in_threadpool
 
-from backend.deps import ManagerDep, Read, SessionDep, SettingsDep, Write
+from backend.api.deps import ManagerDep, Read, SessionDep, SettingsDep, Write
+from backend.api.views import mission_origin, run_facts, run_out
 from backend.models import ACTIVE_STATUSES, FINAL_STATUSES, Intervention, Mission, Run, RunEvent
 from backend.schemas import EventOut, InterventionOut, Message, RunCreate, RunOut, ScoreOut, ViewerOut
 from backend.services.missions import from_row
 from backend.services.run import RunStateError, Supervision
 from backend.services.scoring import run_score
-from backend.views import mission_origin, run_facts, run_out
 from genie.evaluation.options import RunOptions
 
 router = APIRouter(prefix="/api/runs", tags=["runs"])

@@ -5,7 +5,7 @@ from __future__ import annotations
 from fastapi import APIRouter, HTTPException
 from starlette.concurrency import run_in_threadpool
 
-from backend.deps import ManagerDep, Read, Write
+from backend.api.deps import ManagerDep, Read, Write
 from backend.schemas import EstopOut, Message, RoverOut
 
 router = APIRouter(prefix="/api/rovers", tags=["rovers"])

@@ -10,11 +10,11 @@ from fastapi import APIRouter, WebSocket, WebSocketDisconnect
 from sqlmodel import Session
 from starlette.concurrency import run_in_threadpool
 
-from backend.deps import websocket_allowed, websocket_origin_ok, websocket_subprotocol
+from backend.api.deps import websocket_allowed, websocket_origin_ok, websocket_subprotocol
+from backend.api.views import mission_out, run_out
 from backend.live_messages import HelloMsg
 from backend.models import Mission, Run
 from backend.services.run import RunStateError
-from backend.views import mission_out, run_out
 
 router = APIRouter(tags=["live"])
 MAX_ID = 2**63  #: ids are the database's signed 64-bit integers

@@ -1,0 +1,1 @@
+"""The HTTP API: routes, their dependencies (auth, sessions), the request guard, error bodies, pages."""

@@ -1,0 +1,1 @@
+"""What the server is built on: settings, the database, the HTTP protocol options."""
