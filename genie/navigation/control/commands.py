@@ -55,8 +55,8 @@ class ControlConfig:
     turn_in_place_rad: float = math.radians(50.0)
     # stop-and-go (paper)
     step_m: float = 1.0
-    #: advance once the path point is within this of the heading (the advance steers out the rest):
-    #: at 8° a third of the stop-and-go time went into aligning (dusk_lamp: 358 s of 1581 s)
+    #: advance once the path point is within this of the heading (the advance steers out the rest): a
+    #: tighter tolerance spends a large share of a stop-and-go run turning back and forth to align
     align_tolerance_rad: float = math.radians(15.0)
     settle_s: float = 0.3  #: a replanning frame must be captured this long after the stop
 

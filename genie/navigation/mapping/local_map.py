@@ -28,7 +28,7 @@ class LocalMap:
     kept too: ground seen blocked only from the BEV's far rows is often the far side of a road that a
     crossing leads to (the classical model grows its region from the robot's feet, so the far kerb is
     cut off until the zebra joins it), and a route that treats it as a wall walks the robot along the
-    road looking for a way round that is not there (city_junctions: 100 m west along the top row).
+    road looking for a way round that is not there.
     """
 
     #: ranged views weigh 1 up to ``full_weight_m`` and fall linearly to ``far_weight`` at ``far_m``

@@ -47,9 +47,9 @@ class RouteConfig:
     #: when the known map walls the goal off, ground seen blocked costs this per metre instead (dead ends
     #: stay closed): the route then follows the known paths and crosses the thinnest wall — often a strip
     #: misread at a path's end — instead of leaving the robot to aim straight at the checkpoint across
-    #: everything. Off (None = no route then): it helped campus_loop (the grass round a narrow path read
-    #: blocked, and the robot left the path for the lawn) but sent glare_park's robot 300 m round a known
-    #: dirt path when the sun made the paved way ahead read blocked (4/4 → 2/4; 4/4 again with it off)
+    #: everything. Off (None = no route then) by default: it keeps a robot on a narrow path whose verges
+    #: read blocked, but when glare makes the paved way ahead read blocked it sends the robot a long way
+    #: round on a known path instead
     walled_cost: float | None = None
 
 
