@@ -12,6 +12,7 @@ also returns what each pixel sees (sky / ground / obstacle) and where, which the
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
 
 import cv2
@@ -21,9 +22,9 @@ from genie.geometry.camera import CameraModel
 from genie.geometry.mount import CameraMount
 from genie.sim import materials as M
 from genie.sim.environment import Environment
+from genie.sim.shadows import cast_shadows
 from genie.sim.textures import TEXELS_PER_M, TILE, ground_textures, ground_textures_packed
 from genie.sim.world import World
-from genie.sim.worldgen import cast_shadows
 
 SKY, GROUND, OBSTACLE = 0, 1, 2
 GROUND_MAX_M = 150.0
@@ -465,47 +466,10 @@ class Renderer:
         would otherwise be ray-cast over several times its area.
         """
         o = self.origin.astype(np.float64)
-        n_prims = len(prims)
-        lo, hi = np.zeros((n_prims, 3)), np.zeros((n_prims, 3))  # local (boxes) or robot-frame extents
-        pose = np.zeros((n_prims, 3))  # boxes: centre x, y and yaw; others stay at identity
-        is_box = np.zeros(n_prims, bool)
-        for i, (typ, p, *_) in enumerate(prims):
-            if typ == "box":
-                px, py, hl, hw, byaw, z0, h = p
-                lo[i], hi[i], pose[i], is_box[i] = (-hl, -hw, z0), (hl, hw, z0 + h), (px, py, byaw), True
-            elif typ == "cyl":
-                px, py, r, z0, h = p
-                lo[i], hi[i] = (px - r, py - r, z0), (px + r, py + r, z0 + h)
-            else:
-                px, py, pz, r = p
-                lo[i], hi[i] = (px - r, py - r, pz - r), (px + r, py + r, pz + r)
-        loc = lo[:, None] + (hi - lo)[:, None] * _UNIT_EDGES_FINE  # (P, 12 edges × S samples, 3)
-        cb, sb = np.cos(pose[:, 2:3]), np.sin(pose[:, 2:3])
-        allp = np.empty_like(loc)
-        allp[..., 0] = pose[:, 0:1] + cb * loc[..., 0] - sb * loc[..., 1]
-        allp[..., 1] = pose[:, 1:2] + sb * loc[..., 0] + cb * loc[..., 1]
-        allp[..., 2] = loc[..., 2]
-        # the camera inside a primitive's box sees it everywhere (boxes: tested in their own frame)
-        ox, oy = o[0] - pose[:, 0], o[1] - pose[:, 1]
-        o_loc = np.stack(
-            [
-                np.where(is_box, cb[:, 0] * ox + sb[:, 0] * oy, o[0]),
-                np.where(is_box, -sb[:, 0] * ox + cb[:, 0] * oy, o[1]),
-                np.full(n_prims, o[2]),
-            ],
-            axis=1,
-        )
-        inside = np.all((o_loc >= lo) & (o_loc <= hi), axis=1)
-        fwd = self.cam_fwd_robot.astype(np.float64)
-        cos_max = math.cos(_MAX_OFF_AXIS)
-
-        def in_front(q: np.ndarray) -> np.ndarray:
-            rel = q - o
-            # norms spelled out: numpy reduces a length-3 last axis one row at a time
-            rx, ry, rz = rel[..., 0], rel[..., 1], rel[..., 2]
-            norm = np.sqrt(rx * rx + ry * ry + rz * rz)
-            return (rx * fwd[0] + ry * fwd[1] + rz * fwd[2]) / np.maximum(norm, 1e-9) > cos_max
-
+        lo, hi, pose, is_box = _outline_extents(prims)
+        allp = _outline_points(lo, hi, pose)
+        inside = _camera_inside(o, lo, hi, pose, is_box)
+        in_front = _in_front_test(o, self.cam_fwd_robot.astype(np.float64))
         keep = in_front(allp)
         uv = np.full((*allp.shape[:2], 2), np.nan)
         if keep.any():
@@ -515,11 +479,28 @@ class Renderer:
             # per component: numpy reduces the middle axis of (P, S, 2) an order of magnitude slower
             lo_uv = np.stack([np.where(ok, uv[..., i], np.inf).min(axis=1) for i in (0, 1)], axis=1)
             hi_uv = np.stack([np.where(ok, uv[..., i], -np.inf).max(axis=1) for i in (0, 1)], axis=1)
-        # Samples alone can miss the outline: fisheye bends a near edge between them, and an edge that
-        # leaves the projectable cone must still pull the box out to the image border. Refine both kinds of
-        # segment: the cone crossing is found by bisection (on the kept side), then every such segment and
-        # every long projected one gets points about every 8 px along it (the bend between them is then far
-        # below the 3 px margin).
+        self._refine_outlines(in_front, keep, allp, uv, lo_uv, hi_uv, ok)
+        return self._clip_to_image(inside, ok, lo_uv, hi_uv)
+
+    def _refine_outlines(
+        self,
+        in_front: Callable[[np.ndarray], np.ndarray],
+        keep: np.ndarray,
+        allp: np.ndarray,
+        uv: np.ndarray,
+        lo_uv: np.ndarray,
+        hi_uv: np.ndarray,
+        ok: np.ndarray,
+    ) -> None:
+        """Widen ``lo_uv``/``hi_uv`` (and ``ok``) in place where the outline's samples miss its projection.
+
+        Samples alone can miss the outline: fisheye bends a near edge between them, and an edge that
+        leaves the projectable cone must still pull the box out to the image border. Refine both kinds of
+        segment: the cone crossing is found by bisection (on the kept side), then every such segment and
+        every long projected one gets points about every 8 px along it (the bend between them is then far
+        below the 3 px margin).
+        """
+        n_prims = len(keep)
         e, pe, pu = keep.reshape(n_prims, 12, -1), allp.reshape(n_prims, 12, -1, 3), uv.reshape(n_prims, 12, -1, 2)
         ip, ie, js = np.nonzero(e[..., :-1] != e[..., 1:])
         a0, b0 = pe[ip, ie, js], pe[ip, ie, js + 1]
@@ -551,10 +532,15 @@ class Renderer:
             np.minimum.at(lo_uv, owner, xuv[fin])
             np.maximum.at(hi_uv, owner, xuv[fin])
             ok[owner, 0] = True
+
+    def _clip_to_image(
+        self, inside: np.ndarray, ok: np.ndarray, lo_uv: np.ndarray, hi_uv: np.ndarray
+    ) -> list[tuple[int, int, int, int] | None]:
+        """Each primitive's (v0, v1, u0, u1) with a 3 px margin, clipped to the image; None when off it."""
         any_ok = ok.any(axis=1)
         cam_w, cam_h = self.camera.width, self.camera.height
         out: list[tuple[int, int, int, int] | None] = []
-        for i in range(len(prims)):
+        for i in range(len(inside)):
             if inside[i]:
                 out.append((0, cam_h, 0, cam_w))
                 continue
@@ -588,6 +574,67 @@ def _unit_box_edges(n: int = 10) -> np.ndarray:
 
 
 _UNIT_EDGES_FINE = _unit_box_edges(16)  #: 12 box edges × 16 samples; long bent edges are refined further
+
+
+def _outline_extents(prims: list[tuple]) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """Per primitive: its extents (boxes in their own frame, others in the robot frame), pose and box flag."""
+    n_prims = len(prims)
+    lo, hi = np.zeros((n_prims, 3)), np.zeros((n_prims, 3))  # local (boxes) or robot-frame extents
+    pose = np.zeros((n_prims, 3))  # boxes: centre x, y and yaw; others stay at identity
+    is_box = np.zeros(n_prims, bool)
+    for i, (typ, p, *_) in enumerate(prims):
+        if typ == "box":
+            px, py, hl, hw, byaw, z0, h = p
+            lo[i], hi[i], pose[i], is_box[i] = (-hl, -hw, z0), (hl, hw, z0 + h), (px, py, byaw), True
+        elif typ == "cyl":
+            px, py, r, z0, h = p
+            lo[i], hi[i] = (px - r, py - r, z0), (px + r, py + r, z0 + h)
+        else:
+            px, py, pz, r = p
+            lo[i], hi[i] = (px - r, py - r, pz - r), (px + r, py + r, pz + r)
+    return lo, hi, pose, is_box
+
+
+def _outline_points(lo: np.ndarray, hi: np.ndarray, pose: np.ndarray) -> np.ndarray:
+    """Samples along the 12 edges of every primitive's extents, in the robot frame: (P, 12 × S, 3)."""
+    loc = lo[:, None] + (hi - lo)[:, None] * _UNIT_EDGES_FINE  # (P, 12 edges × S samples, 3)
+    cb, sb = np.cos(pose[:, 2:3]), np.sin(pose[:, 2:3])
+    allp = np.empty_like(loc)
+    allp[..., 0] = pose[:, 0:1] + cb * loc[..., 0] - sb * loc[..., 1]
+    allp[..., 1] = pose[:, 1:2] + sb * loc[..., 0] + cb * loc[..., 1]
+    allp[..., 2] = loc[..., 2]
+    return allp
+
+
+def _camera_inside(o: np.ndarray, lo: np.ndarray, hi: np.ndarray, pose: np.ndarray, is_box: np.ndarray) -> np.ndarray:
+    """Whether the camera at ``o`` is inside each primitive's extents: it then sees the primitive everywhere."""
+    n_prims = len(lo)
+    cb, sb = np.cos(pose[:, 2:3]), np.sin(pose[:, 2:3])
+    # boxes are tested in their own frame, where their extents are axis-aligned
+    ox, oy = o[0] - pose[:, 0], o[1] - pose[:, 1]
+    o_loc = np.stack(
+        [
+            np.where(is_box, cb[:, 0] * ox + sb[:, 0] * oy, o[0]),
+            np.where(is_box, -sb[:, 0] * ox + cb[:, 0] * oy, o[1]),
+            np.full(n_prims, o[2]),
+        ],
+        axis=1,
+    )
+    return np.all((o_loc >= lo) & (o_loc <= hi), axis=1)
+
+
+def _in_front_test(o: np.ndarray, fwd: np.ndarray) -> Callable[[np.ndarray], np.ndarray]:
+    """Whether points are within the projectable cone around the camera's forward axis."""
+    cos_max = math.cos(_MAX_OFF_AXIS)
+
+    def in_front(q: np.ndarray) -> np.ndarray:
+        rel = q - o
+        # norms spelled out: numpy reduces a length-3 last axis one row at a time
+        rx, ry, rz = rel[..., 0], rel[..., 1], rel[..., 2]
+        norm = np.sqrt(rx * rx + ry * ry + rz * rz)
+        return (rx * fwd[0] + ry * fwd[1] + rz * fwd[2]) / np.maximum(norm, 1e-9) > cos_max
+
+    return in_front
 
 
 def _radius(typ: str, p: tuple) -> float:
