@@ -42,3 +42,25 @@ def pixel_materials(world: World, frame) -> np.ndarray:
     ground = frame.kind == GROUND
     mat[ground] = world.material_at(frame.ground_xy[..., 0][ground], frame.ground_xy[..., 1][ground])
     return mat
+
+
+def sim_frames(name: str, n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
+    """``n`` rendered front-camera frames with ground truth, at seeded poses near the scenario's route."""
+    import math
+
+    from genie.sim.groundtruth import traversability_mask
+    from genie.sim.scenarios import bundled, load_scenario
+    from genie.sim.simulator import Simulator
+
+    sim = Simulator(load_scenario(bundled()[name]))
+    r, route = sim.renderer("front"), sim.world.route_xy
+    rng = np.random.default_rng(seed)
+    out = []
+    for _ in range(n):
+        i = int(rng.integers(0, len(route) - 1))
+        x, y = route[i] + rng.normal(0, 0.4, 2)
+        d = route[i + 1] - route[i]
+        yaw = math.atan2(d[1], d[0]) + float(rng.normal(0, 0.35))
+        frame = r.render(float(x), float(y), yaw, float(rng.uniform(0, 300)), lamp=sim.env.is_night)
+        out.append((frame.rgb, traversability_mask(sim.world, frame) > 0))
+    return out

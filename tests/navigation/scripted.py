@@ -37,7 +37,7 @@ def _first(*modules: str):
 
 
 def _run(nav, rover) -> dict[str, Any]:
-    import tests.test_navigator as tn
+    import tests.navigation.fakes as tn
 
     r = tn.run(nav)
     events = json.loads(json.dumps(r.events, default=float))
@@ -46,14 +46,14 @@ def _run(nav, rover) -> dict[str, Any]:
 
 
 def wall_without_operator() -> dict[str, Any]:
-    import tests.test_navigator as tn
+    import tests.navigation.fakes as tn
 
     nav, rover, _ = tn.make(model=tn.Wall(), time_limit_s=400.0)
     return _run(nav, rover)
 
 
 def wall_with_operator() -> dict[str, Any]:
-    import tests.test_navigator as tn
+    import tests.navigation.fakes as tn
 
     nav, rover, _ = tn.make(model=tn.Wall(), time_limit_s=400.0, rover_kw={"checkpoints_enu": ((0.0, 8.0),)})
 
@@ -66,7 +66,7 @@ def wall_with_operator() -> dict[str, Any]:
 
 
 def stall_against_unseen_wall() -> dict[str, Any]:
-    import tests.test_navigator as tn
+    import tests.navigation.fakes as tn
 
     clock = tn.FakeClock()
     rover = tn.WalledRover(clock, checkpoints_enu=((0.0, 10.0),))
@@ -75,7 +75,7 @@ def stall_against_unseen_wall() -> dict[str, Any]:
 
 
 def pinned_against_post() -> dict[str, Any]:
-    import tests.test_navigator as tn
+    import tests.navigation.fakes as tn
 
     clock = tn.FakeClock()
     rover = tn.PinnedRover(clock, checkpoints_enu=((0.0, -10.0),))
@@ -86,7 +86,7 @@ def pinned_against_post() -> dict[str, Any]:
 def _walled(route: bool) -> dict[str, Any]:
     import numpy as np
 
-    import tests.test_navigator as tn
+    import tests.navigation.fakes as tn
 
     route_config = _first("genie.navigation.mapping.route", "genie.route_planner").RouteConfig
 
@@ -104,7 +104,7 @@ def _walled(route: bool) -> dict[str, Any]:
 
 
 def _edge(mode: str) -> dict[str, Any]:
-    import tests.test_navigator as tn
+    import tests.navigation.fakes as tn
 
     control_config = _first("genie.navigation.control", "genie.control").ControlConfig
 

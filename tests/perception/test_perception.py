@@ -15,7 +15,7 @@ from genie.perception.data import TraversabilityDataset, check_dataset, make_spl
 from genie.perception.metrics import intersection_union, iou, mean_iou, pooled_iou
 from tests.real_data import corridor_logits, corridor_rgb
 from tests.samtp_helpers import road_scene, write_dataset
-from tests.sim_helpers import pixel_materials
+from tests.sim_helpers import pixel_materials, sim_frames
 
 
 def test_iou_against_hand_computed_cases():
@@ -111,28 +111,6 @@ def test_classical_on_the_real_corridor_agrees_with_samtp():
     assert not (t[:200] > 0.5).any()  # ceiling and walls far up are not ground
 
 
-def _sim_frames(name: str, n: int, seed: int) -> list[tuple[np.ndarray, np.ndarray]]:
-    """``n`` rendered front-camera frames with ground truth, at seeded poses near the scenario's route."""
-    import math
-
-    from genie.sim.groundtruth import traversability_mask
-    from genie.sim.scenarios import bundled, load_scenario
-    from genie.sim.simulator import Simulator
-
-    sim = Simulator(load_scenario(bundled()[name]))
-    r, route = sim.renderer("front"), sim.world.route_xy
-    rng = np.random.default_rng(seed)
-    out = []
-    for _ in range(n):
-        i = int(rng.integers(0, len(route) - 1))
-        x, y = route[i] + rng.normal(0, 0.4, 2)
-        d = route[i + 1] - route[i]
-        yaw = math.atan2(d[1], d[0]) + float(rng.normal(0, 0.35))
-        frame = r.render(float(x), float(y), yaw, float(rng.uniform(0, 300)), lamp=sim.env.is_night)
-        out.append((frame.rgb, traversability_mask(sim.world, frame) > 0))
-    return out
-
-
 @pytest.mark.parametrize(
     ("scenario", "min_iou"),
     # measured mean IoU over 30 frames (two seeds): campus 0.95, park 0.92-0.94, city 0.73, dusk lamp 0.67-0.69;
@@ -141,7 +119,7 @@ def _sim_frames(name: str, n: int, seed: int) -> list[tuple[np.ndarray, np.ndarr
 )
 def test_classical_matches_simulator_ground_truth(scenario, min_iou):
     m = ClassicalTraversability()
-    frames = _sim_frames(scenario, 6, seed=3)
+    frames = sim_frames(scenario, 6, seed=3)
     ious = [iou(m.predict(rgb) > 0.5, gt) for rgb, gt in frames]
     assert float(np.mean(ious)) > min_iou, ious
     if scenario == "01_campus_loop":  # plain pavement ahead is confidently drivable, not just above threshold

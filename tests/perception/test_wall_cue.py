@@ -14,7 +14,7 @@ from genie.perception.classical import ClassicalTraversability
 from genie.perception.wall_cue import WallCue
 from genie.sim.scenarios import bundled, load_scenario
 from genie.sim.simulator import Simulator
-from tests.test_perception import _sim_frames
+from tests.sim_helpers import sim_frames
 
 SIZE = (256, 144)
 
@@ -51,7 +51,7 @@ def test_a_pale_facade_the_classical_model_calls_ground_becomes_a_wall():
 def test_open_ground_under_the_sky_stays_open(name):
     _sim, cue, proj = _parts(name)
     model = ClassicalTraversability()
-    for rgb, gt in _sim_frames(name, 4, seed=5):
+    for rgb, gt in sim_frames(name, 4, seed=5):
         model.reset()
         trav = _small(model.predict(rgb))
         b0 = proj.project(trav).values

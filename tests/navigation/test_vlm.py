@@ -101,7 +101,7 @@ def test_off_by_default(monkeypatch):
 
 def test_navigator_acts_on_vlm_advice():
     """A stuck navigator with a VLM configured asks it at the branch step and turns where it says."""
-    from tests.test_navigator import Wall, make
+    from tests.navigation.fakes import Wall, make
 
     async def go(url: str):
         client = VlmClient(VlmSettings(base_url=url))

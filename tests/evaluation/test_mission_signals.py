@@ -28,7 +28,7 @@ from genie.sim.mission import SdkError
 from genie.sim.server import ServerThread
 from tests.sim_helpers import exact_sim, flat_world
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 START_TIMEOUT_S = 60.0  #: process start (torch, opencv imports) + first drive command, on a busy 2-core machine
 EXIT_TIMEOUT_S = 40.0  #: signal → exit; the navigator's stop retries and the final check are bounded well below
 

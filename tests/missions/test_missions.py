@@ -10,7 +10,7 @@ import pytest
 from missions import MissionError, load_mission, parse_mission
 from missions.model import MAX_CHECKPOINTS, MAX_FILE_BYTES
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "missions" / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "missions" / "examples"
 CAMPUS = [
     (51.49845403, -0.17424602),
     (51.49914597, -0.17424601),

@@ -17,7 +17,7 @@ import yaml
 from missions import MissionError, parse_mission, readers
 from missions.model import MAX_CHECKPOINTS
 
-REPO = Path(__file__).resolve().parents[1]
+REPO = Path(__file__).resolve().parents[2]
 #: every hostile input below must be answered well within this on a loaded 2-core machine
 BOUND_S = 2.0
 MIB = 1 << 20

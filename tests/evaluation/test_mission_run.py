@@ -15,8 +15,8 @@ from genie.navigation import Navigator, NavigatorConfig
 from genie.navigation.control.commands import ControlConfig
 from genie.rover import EarthRoverClient
 from genie.sim.server import ServerThread
+from tests.navigation.fakes import OpenGround
 from tests.sim_helpers import exact_sim, flat_world
-from tests.test_navigator import OpenGround
 
 
 def _drive(mode: str):

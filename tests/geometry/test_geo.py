@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from genie import geo
+from genie.geometry import geo
 
 
 def dms(deg: float, minutes: float, seconds: float) -> float:
