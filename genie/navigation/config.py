@@ -69,19 +69,19 @@ class StallConfig:
     by ``backoff_m`` (at most ``backoff_s``) and goes on.
     """
 
-    stall_s: float = 2.5
+    stall_s: float = 2.5  #: held this long while commanded to move: a stall (a kerb bump takes less)
     cmd_mps: float = 0.15  #: normalised linear command (not m/s): at or above it the robot is driving
-    speed_mps: float = 0.03
-    pinned_angular: float = 0.2
-    pinned_yaw_rps: float = 0.05
+    speed_mps: float = 0.03  #: the rover's reported speed below this is standing still
+    pinned_angular: float = 0.2  #: normalised angular command at or above it is a turn in place
+    pinned_yaw_rps: float = 0.05  #: gyro yaw rate below this is not turning
     speed_fresh_s: float = 1.0  #: a speed report older than this says nothing (no stall watch then)
     obstacle_ahead_m: float = 0.4  #: the missed obstacle is marked this far ahead of the footprint's front
     obstacle_radius_m: float = 0.5
     #: odometry over a stall is not trusted: the wheels may have turned all along (at least this many m)
     distrust_min_m: float = 1.0
-    backoff_m: float = 0.4
-    backoff_s: float = 4.0
-    backoff_linear: float = -0.4
+    backoff_m: float = 0.4  #: reverse this far (clear of the footprint's corner swing) …
+    backoff_s: float = 4.0  #: … or for at most this long
+    backoff_linear: float = -0.4  #: normalised linear command while backing off
 
 
 @dataclass(frozen=True)
@@ -122,7 +122,7 @@ class RecoveryConfig:
     no_progress_s: float = 30.0  #: no progress toward the goal for this long → stuck
     progress_m: float = 1.5  #: progress means getting this much closer than the best so far
     guard_trips: int = 5  #: collision-guard stops within guard_window_s → stuck
-    guard_window_s: float = 12.0
+    guard_window_s: float = 12.0  #: … counted over this window
     #: a route that grew by more than this (a blocked way, a dead end): progress counts from its new length
     route_rebase_m: float = 3.0
     #: the escalation at one stuck place: the n-th stuck event there runs ``escalation[(n - 1) % len]``;
@@ -133,26 +133,26 @@ class RecoveryConfig:
     max_attempts: int = 10
     same_place_m: float = 6.0  #: a stuck event this close to the last one escalates
     # scan: turn in place in steps, replanning on a fresh frame after each
-    scan_step_rad: float = math.radians(45.0)
-    scan_steps: int = 8
+    scan_step_rad: float = math.radians(45.0)  #: each step turns this far (a new view per step)
+    scan_steps: int = 8  #: a full turn at 45° steps; failed after it
     scan_turn_tolerance_rad: float = math.radians(8.0)  #: a scan step is reached within this
     #: the scan succeeds when a plan's path leads within this of the goal bearing
     scan_accept_rad: float = math.radians(70.0)
     scan_accept_at_m: float = 3.0  #: … measured at this distance along the path
     scan_timeout_s: float = 60.0
     # backtrack: mark a dead end ahead, drive back along the trail
-    backtrack_m: float = 5.0
-    backtrack_arrive_m: float = 0.8
+    backtrack_m: float = 5.0  #: how far back along the trail to drive
+    backtrack_arrive_m: float = 0.8  #: the trail point is reached this close
     backtrack_turn_rad: float = math.radians(30.0)  #: turn in place first when the trail point is farther off
     backtrack_speed_fraction: float = 0.6  #: of the nominal speed
     backtrack_timeout_s: float = 30.0
     dead_end_radius_m: float = 1.5  #: small: the route planner treats it as a wall, and a junction is near
     dead_end_ahead_m: float = 2.0  #: the dead end is marked this far ahead of where the robot stuck
     # branch: follow an untried branch of the last plan for a while
-    branch_follow_m: float = 6.0
+    branch_follow_m: float = 6.0  #: the subgoal is this far out along the branch: past the junction
     branch_timeout_s: float = 5.0  #: to choose one (a VLM may be asked)
     branch_probe_m: float = 3.0  #: a branch whose point this far out is a remembered dead end is skipped
-    tried_heading_rad: float = math.radians(35.0)
+    tried_heading_rad: float = math.radians(35.0)  #: a branch within this of one tried here counts as tried
     subgoal_reached_m: float = 1.5  #: the branch's subgoal is done this close …
     subgoal_timeout_s: float = 30.0  #: … or after this long
     #: after an operator intervention, dead ends this close are forgotten (the operator's judgement wins)
@@ -161,18 +161,18 @@ class RecoveryConfig:
 
 @dataclass(frozen=True)
 class NavigatorConfig:
-    control: ControlConfig = field(default_factory=ControlConfig)
-    planner: PlannerConfig = field(default_factory=PlannerConfig)
-    recovery: RecoveryConfig = field(default_factory=RecoveryConfig)
-    localization: LocalizationConfig = field(default_factory=LocalizationConfig)
-    route: RouteConfig = field(default_factory=RouteConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)  #: the controller: mode, speeds, gains
+    planner: PlannerConfig = field(default_factory=PlannerConfig)  #: the BEV planner: bank, strategy, weights
+    recovery: RecoveryConfig = field(default_factory=RecoveryConfig)  #: stuck detection and behaviours
+    localization: LocalizationConfig = field(default_factory=LocalizationConfig)  #: the EKF's noise model
+    route: RouteConfig = field(default_factory=RouteConfig)  #: the route over the remembered map
     #: the loop delay and turn rate, measured: heading loops add the turn still to come (Smith predictor)
     response: ResponseConfig = field(default_factory=ResponseConfig)
-    guard: GuardConfig = field(default_factory=GuardConfig)
-    checkpoints: CheckpointConfig = field(default_factory=CheckpointConfig)
-    stall: StallConfig = field(default_factory=StallConfig)
-    exits: ExitConfig = field(default_factory=ExitConfig)
-    paths: PathChoiceConfig = field(default_factory=PathChoiceConfig)
+    guard: GuardConfig = field(default_factory=GuardConfig)  #: the collision guard
+    checkpoints: CheckpointConfig = field(default_factory=CheckpointConfig)  #: reporting checkpoints
+    stall: StallConfig = field(default_factory=StallConfig)  #: collisions the camera missed, backing off
+    exits: ExitConfig = field(default_factory=ExitConfig)  #: holding still or ending on a silent rover
+    paths: PathChoiceConfig = field(default_factory=PathChoiceConfig)  #: which path of a plan to follow
     tick_s: float = 0.1  #: command streaming period (~10 Hz)
     #: with real time, a command goes to the rover at least this often whatever the loop is waiting for (a
     #: slow model, a frame request that fails or hangs): the last command again while it is younger than
