@@ -14,12 +14,15 @@ import time
 from collections.abc import Iterable
 from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from genie.evaluation.runner import RunOptions, run_mission
 from missions import Mission, MissionCheckpoint
+
+if TYPE_CHECKING:
+    from tqdm import tqdm
 
 
 def mission_from_scenario(name_or_path: str, seed: int | None = None) -> Mission:
@@ -154,10 +157,39 @@ def evaluate_missions(
     ``ablation_controls``: the control modes for the strategies other than fusion (None = ``controls``),
     so the ablations need not be run in every mode. ``jobs`` > 1 runs that many cells at once, each in
     its own process (each with its own simulator); rows keep the cells' order."""
-    from genie.sim.scenarios import bundled
-
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
+    cells = _plan_cells(scenarios, seeds, strategies, controls, perceptions, missions, ablation_controls)
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(cells), desc="missions", unit="run")
+    t0 = time.perf_counter()
+    work = [_work_item(cell, base, time_limit_s, out, record_runs) for cell in cells]
+    rows = _run_cells(work, jobs, bar)
+    if bar is not None:
+        bar.close()
+    return _write_results(rows, out, t0)
+
+
+def _plan_cells(
+    scenarios: Iterable[str] | None,
+    seeds: Iterable[int | None],
+    strategies: Iterable[str],
+    controls: Iterable[str],
+    perceptions: Iterable[str],
+    missions: list[Mission] | None,
+    ablation_controls: Iterable[str] | None,
+) -> list[tuple[Mission, int | None, str, str, str]]:
+    """Every (mission, seed, perception, strategy, control) to run, in the order the rows are reported.
+
+    Given ``missions`` are run as they are (seed None); otherwise each scenario (all bundled ones by
+    default) is built once per seed. Fusion runs in every mode of ``controls``, the ablations in
+    ``ablation_controls``.
+    """
+    from genie.sim.scenarios import bundled
+
     seeds = list(seeds)
     plan: list[tuple[Mission, int | None]] = []
     if missions:
@@ -168,32 +200,39 @@ def evaluate_missions(
                 plan.append((mission_from_scenario(name, seed), seed))
     controls = list(controls)
     other = list(ablation_controls) if ablation_controls is not None else controls
-    cells = [
+    return [
         (m, seed, perc, strat, ctrl)
         for m, seed in plan
         for perc in perceptions
         for strat in strategies
         for ctrl in (controls if strat == "fusion" else other)
     ]
-    bar = None
-    if progress:
-        from tqdm import tqdm
 
-        bar = tqdm(total=len(cells), desc="missions", unit="run")
-    t0 = time.perf_counter()
-    work = []
-    for m, seed, perc, strat, ctrl in cells:
-        opts = replace(
-            base or RunOptions(),
-            perception=perc,
-            strategy=strat,
-            control=ctrl,
-            seed=seed,
-            time_limit_s=time_limit_s,
-            out_dir=str(out / "runs" / f"{m.name}_{seed}_{perc}_{strat}_{ctrl}") if record_runs else None,
-        )
-        config = {"scenario": m.name, "seed": seed, "perception": perc, "strategy": strat, "control": ctrl}
-        work.append((m, opts, config))
+
+def _work_item(
+    cell: tuple[Mission, int | None, str, str, str],
+    base: RunOptions | None,
+    time_limit_s: float | None,
+    out: Path,
+    record_runs: bool,
+) -> tuple[Mission, RunOptions, dict]:
+    """A cell's run options and the configuration columns of its row."""
+    m, seed, perc, strat, ctrl = cell
+    opts = replace(
+        base or RunOptions(),
+        perception=perc,
+        strategy=strat,
+        control=ctrl,
+        seed=seed,
+        time_limit_s=time_limit_s,
+        out_dir=str(out / "runs" / f"{m.name}_{seed}_{perc}_{strat}_{ctrl}") if record_runs else None,
+    )
+    config = {"scenario": m.name, "seed": seed, "perception": perc, "strategy": strat, "control": ctrl}
+    return m, opts, config
+
+
+def _run_cells(work: list[tuple[Mission, RunOptions, dict]], jobs: int, bar: tqdm | None) -> list[dict]:
+    """Run every cell, here or in ``jobs`` worker processes; rows come back in ``work``'s order."""
     slots: list[dict | None] = [None] * len(work)
 
     def done(k: int, row: dict) -> None:
@@ -214,9 +253,11 @@ def evaluate_missions(
             futures = {pool.submit(_cell, m, opts, config): k for k, (m, opts, config) in enumerate(work)}
             for f in as_completed(futures):
                 done(futures[f], f.result())
-    if bar is not None:
-        bar.close()
-    rows = [r for r in slots if r is not None]
+    return [r for r in slots if r is not None]
+
+
+def _write_results(rows: list[dict], out: Path, t0: float) -> dict[str, Any]:
+    """Summarise and write missions.json, missions.md and missions.png; returns what the JSON holds."""
     summary = summarize(rows)
     files = {
         "json": str(out / "missions.json"),

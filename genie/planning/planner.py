@@ -16,17 +16,18 @@ import dataclasses
 import math
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
 from genie.geometry.grid import GridSpec
 from genie.planning.bank import PathBank, bearing_rad, build_bank, default_cache_dir
 from genie.planning.config import PlannerConfig
-from genie.planning.cost import build_cost_maps
+from genie.planning.cost import CostMaps, build_cost_maps
 from genie.planning.fusion import angle_diff, assign_to_centres, cluster_paths, compact_labels, merge_clusters
-from genie.planning.plan import Plan
+from genie.planning.plan import Branch, Plan
 from genie.planning.routes import fuse_branch, mark_dead_ends, separated_pairs, single_branch, split_incoherent
-from genie.planning.score import score_bank
+from genie.planning.score import PathScores, score_bank
 from genie.planning.selection import select_angular, select_euclidean, select_kmeans_only, select_no_fusion
 
 
@@ -55,6 +56,7 @@ class Planner:
 
     # ------------------------------------------------------------------------------------------
     def plan(self, traversability_bev: np.ndarray, goal_xy_m, resolution_m: float) -> Plan:
+        """One planning cycle on a BEV traversability raster; every stage's output is kept in the Plan."""
         t0 = time.perf_counter()
         trav, goal, res = _validate(traversability_bev, goal_xy_m, resolution_m)
         cfg = self.config
@@ -62,81 +64,111 @@ class Planner:
         bank = self.bank_for(grid)
         timings: dict[str, float] = {}
         t = _lap(timings, "bank", t0)
-
-        goal_bearing = float(bearing_rad(goal[0], goal[1]))
-        goal_dist = float(math.hypot(goal[0], goal[1]))
-        turn = 0
-        if abs(goal_bearing) > cfg.turn_in_place_bearing_rad:
-            turn = -1 if goal_bearing > 0 else 1  # bearing + is right; angular + is left
-        base = dict(
-            strategy=cfg.strategy,
-            goal_xy_m=(float(goal[0]), float(goal[1])),
-            goal_bearing_rad=goal_bearing,
-            goal_distance_m=goal_dist,
-            turn_in_place=turn,
-            candidates_xy_m=bank.paths_xy_m,
-            resolution_m=res,
-        )
+        goal_bearing, base = _goal_fields(cfg, bank, goal, res)
 
         maps = build_cost_maps(trav, res, cfg)
         t = _lap(timings, "cost_map", t)
+        maps, scores, narrow = self._score(bank, trav, res, maps)
+        t = _lap(timings, "score", t)
+        if not maps.observed.any():
+            return _no_path_plan("nothing in the map is observed", scores, base, timings, t0)
+        if scores.survivors.size == 0:
+            return _no_path_plan("every candidate path meets an obstacle", scores, base, timings, t0)
+
+        goal_inside = bool(grid.contains_xy(goal[0], goal[1]))
+        if cfg.strategy == "no_fusion":
+            return self._no_fusion_plan(bank, scores, goal, narrow, base, timings, t0, t)
+
+        survivors = scores.survivors
+        labels, n_clusters = self._cluster(bank, scores, maps)
+        t = _lap(timings, "cluster", t)
+        clusters = [
+            fuse_branch(bank, survivors[labels == c], scores, maps, cfg, goal_bearing)
+            for c in range(int(labels.max()) + 1)
+        ]
+        if cfg.strategy == "kmeans_only":
+            branches = clusters
+            t = _lap(timings, "fuse", t)
+            chosen = select_kmeans_only(branches, scores.costs, survivors, goal, cfg.beta)
+        else:
+            branches, t = self._merge_and_fuse(bank, clusters, scores, maps, goal_bearing, timings, t)
+            chosen = self._select(branches, bank, scores, maps, goal, goal_inside)
+        timings["select"] = (time.perf_counter() - t) * 1e3
+        timings["total"] = (time.perf_counter() - t0) * 1e3
+        return Plan(
+            status="ok",
+            reason=f"{len(branches)} branch(es) from {n_clusters} cluster(s)"
+            + (" (narrow footprint)" if narrow else ""),
+            path_xy_m=branches[chosen].path_xy_m.copy(),
+            path_costs=scores.costs,
+            free_points=scores.free,
+            survivors=survivors,
+            cluster_labels=labels,
+            clusters=clusters,
+            branches=branches,
+            chosen_branch=chosen,
+            timings_ms=timings,
+            **base,
+        )
+
+    def _score(self, bank: PathBank, trav: np.ndarray, res: float, maps: CostMaps) -> tuple[CostMaps, PathScores, bool]:
+        """Reject and cost every bank path; returns (maps, scores, narrow).
+
+        When nothing passes the full footprint, the bank is scored again with ``narrow_footprint_m`` (the
+        robot's width plus a margin) to ask whether the robot itself would fit through; those maps and
+        scores are used only if some path survives them, and ``narrow`` says so.
+        """
+        cfg = self.config
         scores = score_bank(bank, maps, cfg)
-        narrow = False
         if scores.survivors.size == 0 and 0 < cfg.narrow_footprint_m < cfg.footprint_m:
-            # nothing passes the full footprint: would the robot itself fit through?
             narrow_cfg = dataclasses.replace(cfg, footprint_m=cfg.narrow_footprint_m)
             narrow_maps = build_cost_maps(trav, res, narrow_cfg)
             narrow_scores = score_bank(bank, narrow_maps, narrow_cfg)
             if narrow_scores.survivors.size:
-                maps, scores, narrow = narrow_maps, narrow_scores, True
+                return narrow_maps, narrow_scores, True
+        return maps, scores, False
+
+    def _no_fusion_plan(
+        self,
+        bank: PathBank,
+        scores: PathScores,
+        goal: np.ndarray,
+        narrow: bool,
+        base: dict[str, Any],
+        timings: dict[str, float],
+        t0: float,
+        t: float,
+    ) -> Plan:
+        """The paper's no-fusion baseline: one bank path, no clustering, so a Plan of its own shape."""
+        cfg = self.config
+        idx = select_no_fusion(bank, scores.costs, scores.survivors, scores.free, goal, cfg.beta)
+        branch = single_branch(bank, idx, scores, cfg)
+        timings["select"] = (time.perf_counter() - t) * 1e3
+        timings["total"] = (time.perf_counter() - t0) * 1e3
+        return Plan(
+            status="ok",
+            reason="lowest cost + beta·goal distance" + (" (narrow footprint)" if narrow else ""),
+            path_xy_m=branch.path_xy_m.copy(),
+            path_costs=scores.costs,
+            free_points=scores.free,
+            survivors=scores.survivors,
+            cluster_labels=np.zeros(scores.survivors.size, dtype=np.int64),
+            clusters=[],
+            branches=[branch],
+            chosen_branch=0,
+            timings_ms=timings,
+            **base,
+        )
+
+    def _cluster(self, bank: PathBank, scores: PathScores, maps: CostMaps) -> tuple[np.ndarray, int]:
+        """k-means labels for every survivor and the k that was chosen.
+
+        k-means runs on at most ``max_cluster_paths`` of the cheapest survivors, since open ground can
+        leave the whole bank free; every other survivor then joins its nearest cluster centre. All
+        strategies but kmeans_only then split clusters whose paths are not one coherent route.
+        """
+        cfg = self.config
         costs, survivors = scores.costs, scores.survivors
-        t = _lap(timings, "score", t)
-
-        def no_path(reason: str) -> Plan:
-            timings["total"] = (time.perf_counter() - t0) * 1e3
-            return Plan(
-                status="no_path",
-                reason=reason,
-                path_xy_m=None,
-                path_costs=costs,
-                free_points=scores.free,
-                survivors=survivors,
-                cluster_labels=np.zeros(0, dtype=np.int64),
-                clusters=[],
-                branches=[],
-                chosen_branch=None,
-                timings_ms=timings,
-                **base,
-            )
-
-        if not maps.observed.any():
-            return no_path("nothing in the map is observed")
-        if survivors.size == 0:
-            return no_path("every candidate path meets an obstacle")
-
-        goal_inside = bool(grid.contains_xy(goal[0], goal[1]))
-        if cfg.strategy == "no_fusion":
-            idx = select_no_fusion(bank, costs, survivors, scores.free, goal, cfg.beta)
-            branch = single_branch(bank, idx, scores, cfg)
-            timings["select"] = (time.perf_counter() - t) * 1e3
-            timings["total"] = (time.perf_counter() - t0) * 1e3
-            return Plan(
-                status="ok",
-                reason="lowest cost + beta·goal distance" + (" (narrow footprint)" if narrow else ""),
-                path_xy_m=branch.path_xy_m.copy(),
-                path_costs=costs,
-                free_points=scores.free,
-                survivors=survivors,
-                cluster_labels=np.zeros(survivors.size, dtype=np.int64),
-                clusters=[],
-                branches=[branch],
-                chosen_branch=0,
-                timings_ms=timings,
-                **base,
-            )
-
-        # k-means on at most max_cluster_paths of the cheapest survivors (open ground can leave the
-        # whole bank free); every other survivor then joins its nearest cluster centre
         sample = survivors
         if survivors.size > cfg.max_cluster_paths:
             sample = np.sort(survivors[np.argsort(costs[survivors], kind="stable")[: cfg.max_cluster_paths]])
@@ -153,55 +185,95 @@ class Planner:
             labels = compact_labels(assign_to_centres(bank.features[survivors], bank.features[sample], labels))
         if cfg.strategy != "kmeans_only":
             labels = split_incoherent(labels, survivors, bank, scores, maps, cfg)
-        t = _lap(timings, "cluster", t)
-        clusters = [
-            fuse_branch(bank, survivors[labels == c], scores, maps, cfg, goal_bearing)
-            for c in range(int(labels.max()) + 1)
+        return labels, clustering.k
+
+    def _merge_and_fuse(
+        self,
+        bank: PathBank,
+        clusters: list[Branch],
+        scores: PathScores,
+        maps: CostMaps,
+        goal_bearing: float,
+        timings: dict[str, float],
+        t: float,
+    ) -> tuple[list[Branch], float]:
+        """Merge clusters that are one route and fuse each merged group into a branch.
+
+        Laps "merge" and "fuse" into ``timings``; returns the branches and the time of the last lap.
+        """
+        cfg = self.config
+        headings = np.array([b.heading_rad for b in clusters])
+        separated = np.zeros((len(clusters),) * 2, bool)
+        if cfg.merge_requires_free_gap:
+            # only pairs close enough in heading to merge need the (costlier) obstacle test
+            i, j = np.triu_indices(len(clusters), 1)
+            near = angle_diff(headings[i], headings[j]) < cfg.merge_angle_rad
+            i, j = i[near], j[near]
+            blocked = separated_pairs([clusters[k].path_xy_m for k in i], [clusters[k].path_xy_m for k in j], maps)
+            separated[i, j] = separated[j, i] = blocked
+        groups = merge_clusters(headings, cfg.merge_angle_rad, separated)
+        t = _lap(timings, "merge", t)
+        branches = [
+            fuse_branch(bank, np.concatenate([clusters[i].members for i in g]), scores, maps, cfg, goal_bearing)
+            for g in groups
         ]
-        if cfg.strategy == "kmeans_only":
-            branches = clusters
-            t = _lap(timings, "fuse", t)
-            chosen = select_kmeans_only(branches, costs, survivors, goal, cfg.beta)
-        else:
-            headings = np.array([b.heading_rad for b in clusters])
-            separated = np.zeros((len(clusters),) * 2, bool)
-            if cfg.merge_requires_free_gap:
-                # only pairs close enough in heading to merge need the (costlier) obstacle test
-                i, j = np.triu_indices(len(clusters), 1)
-                near = angle_diff(headings[i], headings[j]) < cfg.merge_angle_rad
-                i, j = i[near], j[near]
-                blocked = separated_pairs([clusters[k].path_xy_m for k in i], [clusters[k].path_xy_m for k in j], maps)
-                separated[i, j] = separated[j, i] = blocked
-            groups = merge_clusters(headings, cfg.merge_angle_rad, separated)
-            t = _lap(timings, "merge", t)
-            branches = [
-                fuse_branch(bank, np.concatenate([clusters[i].members for i in g]), scores, maps, cfg, goal_bearing)
-                for g in groups
-            ]
-            t = _lap(timings, "fuse", t)
-            if cfg.strategy == "euclidean":
-                chosen = select_euclidean(branches, goal)
-            else:
-                if cfg.avoid_dead_ends:
-                    mark_dead_ends(branches, bank, scores, maps)
-                chosen = select_angular(branches, goal, goal_inside, cfg.min_observed_fraction, cfg.avoid_dead_ends)
-        timings["select"] = (time.perf_counter() - t) * 1e3
-        timings["total"] = (time.perf_counter() - t0) * 1e3
-        return Plan(
-            status="ok",
-            reason=f"{len(branches)} branch(es) from {clustering.k} cluster(s)"
-            + (" (narrow footprint)" if narrow else ""),
-            path_xy_m=branches[chosen].path_xy_m.copy(),
-            path_costs=costs,
-            free_points=scores.free,
-            survivors=survivors,
-            cluster_labels=labels,
-            clusters=clusters,
-            branches=branches,
-            chosen_branch=chosen,
-            timings_ms=timings,
-            **base,
-        )
+        t = _lap(timings, "fuse", t)
+        return branches, t
+
+    def _select(
+        self,
+        branches: list[Branch],
+        bank: PathBank,
+        scores: PathScores,
+        maps: CostMaps,
+        goal: np.ndarray,
+        goal_inside: bool,
+    ) -> int:
+        """Index of the branch to drive: nearest end to the goal (euclidean) or best heading (fusion)."""
+        cfg = self.config
+        if cfg.strategy == "euclidean":
+            return select_euclidean(branches, goal)
+        if cfg.avoid_dead_ends:
+            mark_dead_ends(branches, bank, scores, maps)
+        return select_angular(branches, goal, goal_inside, cfg.min_observed_fraction, cfg.avoid_dead_ends)
+
+
+def _goal_fields(cfg: PlannerConfig, bank: PathBank, goal: np.ndarray, res: float) -> tuple[float, dict[str, Any]]:
+    """The goal's bearing and the Plan fields every outcome shares, ``no_path`` included."""
+    goal_bearing = float(bearing_rad(goal[0], goal[1]))
+    goal_dist = float(math.hypot(goal[0], goal[1]))
+    turn = 0
+    if abs(goal_bearing) > cfg.turn_in_place_bearing_rad:
+        turn = -1 if goal_bearing > 0 else 1  # bearing + is right; angular + is left
+    base = dict(
+        strategy=cfg.strategy,
+        goal_xy_m=(float(goal[0]), float(goal[1])),
+        goal_bearing_rad=goal_bearing,
+        goal_distance_m=goal_dist,
+        turn_in_place=turn,
+        candidates_xy_m=bank.paths_xy_m,
+        resolution_m=res,
+    )
+    return goal_bearing, base
+
+
+def _no_path_plan(reason: str, scores: PathScores, base: dict[str, Any], timings: dict[str, float], t0: float) -> Plan:
+    """A Plan with no path that still carries the scores, so callers can show why nothing passed."""
+    timings["total"] = (time.perf_counter() - t0) * 1e3
+    return Plan(
+        status="no_path",
+        reason=reason,
+        path_xy_m=None,
+        path_costs=scores.costs,
+        free_points=scores.free,
+        survivors=scores.survivors,
+        cluster_labels=np.zeros(0, dtype=np.int64),
+        clusters=[],
+        branches=[],
+        chosen_branch=None,
+        timings_ms=timings,
+        **base,
+    )
 
 
 def _lap(timings: dict[str, float], name: str, since: float) -> float:

@@ -273,20 +273,12 @@ class ReferencePlanner:
             timings["bank"] = (time.perf_counter() - t) * 1e3
 
         t = time.perf_counter()
-        in_rows = np.asarray(traversability_bev).shape[0]
-        cost = self.cost_map(traversability_bev)
-        # A map of another size is resized to the planner grid (what the authors do with their 134×134
-        # Stretch BEV); the metric size is kept, so the cell size scales with the row count.
-        grid = GridSpec(self.rows, self.cols, resolution_m * in_rows / self.rows)
+        cost, grid = self._cost_and_grid(traversability_bev, resolution_m)
         timings["cost"] = (time.perf_counter() - t) * 1e3
 
         t = time.perf_counter()
         survivors = [p for p in bank if self.passes_filter(cost, p)]
         timings["filter"] = (time.perf_counter() - t) * 1e3
-
-        def to_xy(path_rc: np.ndarray) -> np.ndarray:
-            x, y = grid.cell_to_xy(path_rc[:, 0], path_rc[:, 1])
-            return np.column_stack([x, y])
 
         if not survivors:
             timings["total"] = (time.perf_counter() - t_start) * 1e3
@@ -298,15 +290,65 @@ class ReferencePlanner:
         timings["score"] = (time.perf_counter() - t) * 1e3
 
         t = time.perf_counter()
-        if self.single_thread_kmeans:
-            with threadpool_limits(limits=1):
-                labels = self._cluster(survivors)
-        else:
-            labels = self._cluster(survivors)
+        labels = self._cluster_with_thread_limit(survivors)
         n_clusters = int(labels.max()) + 1
         timings["cluster"] = (time.perf_counter() - t) * 1e3
 
         t = time.perf_counter()
+        branches, best_in_branch, chosen, goal_heading = self._merge_and_select(
+            survivors, labels, n_clusters, costs, goal_xy_m, grid
+        )
+        timings["merge_select"] = (time.perf_counter() - t) * 1e3
+
+        t = time.perf_counter()
+        final, fused = self._fuse(branches[chosen], survivors, costs, mean_exp)
+        timings["fuse"] = (time.perf_counter() - t) * 1e3
+        timings["total"] = (time.perf_counter() - t_start) * 1e3
+
+        return ReferencePlan(
+            status="ok",
+            path_xy_m=_to_xy(grid, final),
+            branch_paths_xy_m=[_to_xy(grid, survivors[i]) for i in best_in_branch],
+            timings_ms=timings,
+            chosen_branch=chosen,
+            n_survivors=len(survivors),
+            n_clusters=n_clusters,
+            fused=fused,
+            info={"n_branches": float(len(branches)), "goal_heading_deg": goal_heading},
+        )
+
+    def _cost_and_grid(self, traversability_bev: np.ndarray, resolution_m: float) -> tuple[np.ndarray, GridSpec]:
+        """The cost map on the planner grid and the metric grid it lies on.
+
+        A map of another size is resized to the planner grid (what the authors do with their 134×134
+        Stretch BEV); the metric size is kept, so the cell size scales with the row count.
+        """
+        in_rows = np.asarray(traversability_bev).shape[0]
+        cost = self.cost_map(traversability_bev)
+        grid = GridSpec(self.rows, self.cols, resolution_m * in_rows / self.rows)
+        return cost, grid
+
+    def _cluster_with_thread_limit(self, survivors: list[np.ndarray]) -> np.ndarray:
+        """:meth:`_cluster`, on one OpenMP thread when ``single_thread_kmeans`` (see ``__init__``)."""
+        if self.single_thread_kmeans:
+            with threadpool_limits(limits=1):
+                return self._cluster(survivors)
+        return self._cluster(survivors)
+
+    def _merge_and_select(
+        self,
+        survivors: list[np.ndarray],
+        labels: np.ndarray,
+        n_clusters: int,
+        costs: np.ndarray,
+        goal_xy_m: tuple[float, float],
+        grid: GridSpec,
+    ) -> tuple[list[list[int]], list[int], int, float]:
+        """Merge clusters into branches by centroid heading and choose the branch toward the goal.
+
+        Returns (survivor indices per branch, cheapest survivor per branch, chosen branch, goal heading
+        in degrees); the choice compares the goal heading with each branch's cheapest path, as theirs does.
+        """
         centroid_headings = []
         for k in range(n_clusters):
             members = [survivors[i] for i in range(len(survivors)) if labels[i] == k]
@@ -322,10 +364,16 @@ class ReferencePlanner:
             range(n_branches),
             key=lambda b: _angle_diff_deg(_heading_deg(survivors[best_in_branch[b]]), goal_heading),
         )
-        timings["merge_select"] = (time.perf_counter() - t) * 1e3
+        return branches, best_in_branch, chosen, goal_heading
 
-        t = time.perf_counter()
-        top = sorted(branches[chosen], key=lambda i: costs[i])[:TOP_K]
+    def _fuse(
+        self, members: list[int], survivors: list[np.ndarray], costs: np.ndarray, mean_exp: np.ndarray
+    ) -> tuple[np.ndarray, bool]:
+        """Top-K weighted mean of the branch's paths, or its cheapest path when the mean scores worse.
+
+        Returns (the pixel path to drive, whether it is the fused one).
+        """
+        top = sorted(members, key=lambda i: costs[i])[:TOP_K]
         weights = np.array([costs[i] for i in top])  # their defect 2: weights grow with cost
         weights = weights / weights.sum()
         fused_path = np.zeros_like(survivors[top[0]])
@@ -333,17 +381,10 @@ class ReferencePlanner:
             fused_path += w * survivors[i]
         fused = self.path_cost(mean_exp, fused_path) <= max(costs[i] for i in top)
         final = fused_path if fused else survivors[top[0]]
-        timings["fuse"] = (time.perf_counter() - t) * 1e3
-        timings["total"] = (time.perf_counter() - t_start) * 1e3
+        return final, fused
 
-        return ReferencePlan(
-            status="ok",
-            path_xy_m=to_xy(final),
-            branch_paths_xy_m=[to_xy(survivors[i]) for i in best_in_branch],
-            timings_ms=timings,
-            chosen_branch=chosen,
-            n_survivors=len(survivors),
-            n_clusters=n_clusters,
-            fused=fused,
-            info={"n_branches": float(n_branches), "goal_heading_deg": goal_heading},
-        )
+
+def _to_xy(grid: GridSpec, path_rc: np.ndarray) -> np.ndarray:
+    """(N, 2) [row, col] pixel path → (N, 2) [x_right_m, y_forward_m] on ``grid``."""
+    x, y = grid.cell_to_xy(path_rc[:, 0], path_rc[:, 1])
+    return np.column_stack([x, y])
