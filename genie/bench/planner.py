@@ -18,7 +18,7 @@ from genie.geometry.grid import GridSpec
 from genie.planning import STRATEGIES, Planner, PlannerConfig
 from genie.planning.bank import assemble_bank, build_bank, generate_paths
 from genie.planning.reference import ReferencePlanner, build_reference_bank
-from genie.planning.synthetic import SyntheticScene, dead_end, evaluation_set
+from genie.planning.scenes import SyntheticScene, dead_end, evaluation_set
 
 AUTHORS_BANK_SIZE = 277
 
@@ -62,7 +62,7 @@ def save_examples(scenes: list[SyntheticScene], out_dir, n: int = 8) -> list[str
     """Montages of the first ``n`` maps with our chosen path and with the reference's, side by side."""
     from pathlib import Path
 
-    from genie.planning.synthetic import save_montage
+    from genie.planning.scenes import save_montage
 
     out_dir = Path(out_dir)
     shown = scenes[:n]

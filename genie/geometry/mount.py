@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from genie.geometry.camera import FieldReader
+from genie.geometry.camera_fields import FieldReader
 
 #: level camera: columns are the robot-frame directions of optical +x, +y, +z
 _LEVEL = np.array([[0.0, 0.0, 1.0], [-1.0, 0.0, 0.0], [0.0, -1.0, 0.0]])

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from genie.geometry.grid import GridSpec
-from genie.planning import synthetic as syn
+from genie.planning import scenes as syn
 
 GRID = GridSpec()
 

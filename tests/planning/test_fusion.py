@@ -10,7 +10,7 @@ from sklearn.metrics import pairwise_distances, silhouette_score
 from genie.planning import Planner
 from genie.planning.fusion import assign_to_centres, batched_kmeans, cluster_paths, farthest_first, silhouette
 from genie.planning.reference import ReferencePlanner, build_reference_bank
-from genie.planning.synthetic import evaluation_set
+from genie.planning.scenes import evaluation_set
 
 
 def branchy_points(seed: int, n_per: int = 40, dims: int = 22) -> np.ndarray:

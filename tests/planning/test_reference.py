@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from genie.geometry.grid import GridSpec
-from genie.planning import synthetic as syn
+from genie.planning import scenes as syn
 from genie.planning.reference import ReferencePlan, ReferencePlanner, build_reference_bank
 from tests.real_data import STRETCH_SKIP, shared_fixtures, stretch_bev_raw
 
