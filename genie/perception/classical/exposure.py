@@ -10,9 +10,9 @@ import numpy as np
 from genie.perception.classical.config import ClassicalConfig
 
 
-def blurred_light(lab: np.ndarray) -> np.ndarray:
+def blurred_light(lab: np.ndarray, c: ClassicalConfig) -> np.ndarray:
     """Blurred lightness: what the dark, clipped and sun-washed tests judge (one blur per frame)."""
-    return cv2.GaussianBlur(lab[..., 0], (0, 0), 1.5)
+    return cv2.GaussianBlur(lab[..., 0], (0, 0), c.light_sigma_px)
 
 
 def blank_unexposed(sim: np.ndarray, light: np.ndarray, seed: np.ndarray, c: ClassicalConfig) -> None:
@@ -33,12 +33,12 @@ def sun_washed(light: np.ndarray, clipped: np.ndarray, seed: np.ndarray, c: Clas
     sun no longer looks like the path under the robot; that is unknown ground, not an obstacle."""
     h, w = light.shape
     upper = clipped.copy()
-    upper[int(0.4 * h) :] = False  # the sun is in the sky: the upper part of the frame
+    upper[int(c.sun_sky * h) :] = False  # the sun is in the sky: the upper part of the frame
     n, _labels, stats, cents = cv2.connectedComponentsWithStats(upper.astype(np.uint8), connectivity=8)
     if n <= 1:
         return np.zeros_like(clipped)
     k = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    if stats[k, cv2.CC_STAT_AREA] < 0.002 * h * w:
+    if stats[k, cv2.CC_STAT_AREA] < c.sun_min_area * h * w:
         return np.zeros_like(clipped)  # a few white pixels, no sun
     sx, sy = cents[k]
     yy, xx = np.mgrid[0:h, 0:w]
@@ -46,13 +46,12 @@ def sun_washed(light: np.ndarray, clipped: np.ndarray, seed: np.ndarray, c: Clas
     return near & (light > float(np.median(light[seed])) + c.sun_dl)
 
 
-def join_clipped(region: np.ndarray, clipped: np.ndarray) -> np.ndarray:
+def join_clipped(region: np.ndarray, clipped: np.ndarray, c: ClassicalConfig) -> np.ndarray:
     """Over-exposed blobs mostly surrounded by the region join it: the robot's own lamp clipping a pale
     sidewalk is still sidewalk. Clipped ground that runs into clipped sky (a path toward a low sun)
     borders mostly non-region pixels and stays out (and unknown)."""
-    # grown by 2.5 % of the width: the blob's fringe (blurred features, texture) is neither clipped nor
-    # like the seed
-    k = max(3, round(0.05 * clipped.shape[1]) | 1)
+    # grown first: the blob's fringe (blurred features, texture) is neither clipped nor like the seed
+    k = max(3, round(c.clip_grow * clipped.shape[1]) | 1)
     clipped = cv2.dilate(clipped.astype(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (k, k))) > 0
     n, labels = cv2.connectedComponents((clipped & (region == 0)).astype(np.uint8), connectivity=4)
     if n <= 1:
@@ -61,6 +60,6 @@ def join_clipped(region: np.ndarray, clipped: np.ndarray) -> np.ndarray:
     ring = (labels == 0) & (grown > 0)
     inside = np.bincount(grown[ring], weights=region[ring].astype(np.float64), minlength=n)
     total = np.bincount(grown[ring], minlength=n)
-    join = inside / np.maximum(total, 1) > 0.6
+    join = inside / np.maximum(total, 1) > c.clip_join_share
     join[0] = False
     return np.where(join[labels], 1, region).astype(np.uint8)

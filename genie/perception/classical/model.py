@@ -40,7 +40,7 @@ class ClassicalTraversability:
     def similarity(self, rgb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """(similarity in [0,1], seed mask) at working resolution; pixels too dark to judge are NaN."""
         lab = work_lab(rgb, self.config)
-        return self._similarity(lab, light=blurred_light(lab))
+        return self._similarity(lab, light=blurred_light(lab, self.config))
 
     def _similarity(
         self, lab: np.ndarray, on_crossing: bool | None = None, light: np.ndarray | None = None
@@ -56,7 +56,8 @@ class ClassicalTraversability:
         self._prefer = self._crossing_road = None
         if on_crossing is not None and c.walkway_memory:
             d, self._prefer, self._crossing_road = self._memory.update(f, seed, model, d, lab, light, on_crossing)
-        sim = (1.0 / (1.0 + np.exp(np.minimum(3.0 * (d - c.threshold) / c.threshold, 50.0)))).astype(np.float32)
+        # the exponent is capped only so a far pixel cannot overflow exp
+        sim = (1.0 / (1.0 + np.exp(np.minimum(c.sim_slope * (d - c.threshold) / c.threshold, 50.0)))).astype(np.float32)
         if c.dark_l > 0 or c.glare_l > 0:
             assert light is not None
             blank_unexposed(sim, light, seed, c)
@@ -71,7 +72,7 @@ class ClassicalTraversability:
         lab = work_lab(rgb, c)
         zebra = zebra_mask(lab, c) if c.zebra else None
         on_crossing = zebra is not None and zebra[seed_mask(zebra.shape, c)].mean() >= c.zebra_seed
-        light = blurred_light(lab)
+        light = blurred_light(lab, c)
         sim, seed = self._similarity(lab, on_crossing, light)
         dark = np.isnan(sim)
         cand = (np.nan_to_num(sim, nan=0.0) >= 0.5).astype(np.uint8)
@@ -89,8 +90,8 @@ class ClassicalTraversability:
         cand[seed] = 1
         region = grow_region(cand, seed, c)
         if c.glare_l > 0:
-            region = join_clipped(region, light >= c.glare_l)
-        out = np.where(region > 0, 0.5 + 0.5 * np.nan_to_num(sim, nan=0.0), 0.45 * sim).astype(np.float32)
+            region = join_clipped(region, light >= c.glare_l, c)
+        out = np.where(region > 0, 0.5 + 0.5 * np.nan_to_num(sim, nan=0.0), c.outside_gain * sim).astype(np.float32)
         if self._prefer is not None:  # off the walkway: ground only like the seed is worth less than the path
             less = (region > 0) & ~self._prefer
             out[less] = np.minimum(out[less], c.off_value)

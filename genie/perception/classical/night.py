@@ -18,7 +18,7 @@ def unlit(lab: np.ndarray, seed: np.ndarray, c: ClassicalConfig) -> np.ndarray:
     """Outside the lit ground's convex hull (less its dim rim): beyond the cone, rain and sensor noise lift
     the dark above ``dark_l``, but ground far dimmer than the lit seed is unseen, not seen to be an obstacle;
     a dark obstacle standing in the cone is inside the hull and stays an obstacle."""
-    local = cv2.GaussianBlur(lab[..., 0], (0, 0), 3.0)
+    local = cv2.GaussianBlur(lab[..., 0], (0, 0), c.night_sigma_px)
     lit = (local >= c.night_rel * float(np.median(lab[..., 0][seed]))).astype(np.uint8)
     _n, labels = cv2.connectedComponents(lit | seed.astype(np.uint8), connectivity=8)
     ids = np.unique(labels[seed])

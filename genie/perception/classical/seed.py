@@ -26,7 +26,7 @@ def seed_model(s: np.ndarray, c: ClassicalConfig) -> SeedModel:
     floor = np.diag(np.asarray(c.floor, np.float64) ** 2)
     mu = np.median(s, axis=0)
     cov = np.cov(s, rowvar=False) + floor
-    if c.trim > 0 and len(s) > 20:
+    if c.trim > 0 and len(s) > c.trim_min_px:
         d2 = np.einsum("ni,ij,nj->n", s - mu, np.linalg.inv(cov), s - mu)
         keep = s[d2 <= np.quantile(d2, 1.0 - c.trim)]
         mu = keep.mean(0)

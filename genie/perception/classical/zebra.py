@@ -11,19 +11,21 @@ from genie.perception.classical.config import ClassicalConfig
 
 def zebra_mask(lab: np.ndarray, c: ClassicalConfig) -> np.ndarray:
     """Pixels of zebra-crossing texture: neutral colours alternating bright and dark along the row,
-    tested at three window widths (stripes near the camera are several times wider than far ones)."""
-    light = cv2.GaussianBlur(lab[..., 0], (0, 0), 0.8)
+    tested at several window widths, ``zebra_scales`` (stripes near the camera are wider than far ones)."""
+    light = cv2.GaussianBlur(lab[..., 0], (0, 0), c.zebra_sigma_px)
     chroma = np.hypot(lab[..., 1] - 128.0, lab[..., 2] - 128.0)
     found = np.zeros(light.shape, np.uint8)
-    for scale in (1.0, 2.0, 4.0):
-        k = max(5, round(c.zebra_window * scale * lab.shape[1]) | 1)
+    for scale in c.zebra_scales:
+        k = max(c.zebra_min_window_px, round(c.zebra_window * scale * lab.shape[1]) | 1)
         row = np.ones((1, k), np.uint8)
         hi, lo = cv2.dilate(light, row), cv2.erode(light, row)
         share = cv2.blur((light > (hi + lo) / 2).astype(np.float32), (k, 1))
-        neutral = cv2.blur((chroma < 12).astype(np.float32), (k, 3)) > 0.9
-        m = (hi - lo > c.zebra_contrast) & (share > 0.2) & (share < 0.8) & neutral & (hi > 140) & (lo < 120)
+        neutral = cv2.blur((chroma < c.zebra_chroma_max).astype(np.float32), (k, c.zebra_neutral_rows_px))
+        neutral = neutral > c.zebra_neutral_share
+        alternate = (share > c.zebra_share_min) & (share < c.zebra_share_max)
+        m = (hi - lo > c.zebra_contrast) & alternate & neutral & (hi > c.zebra_paint_l) & (lo < c.zebra_asphalt_l)
         # only between stripes: paint within half a window on *both* sides (not the road past the last)
-        paint = ((light > (hi + lo) / 2) & (light > 140)).astype(np.uint8)
+        paint = ((light > (hi + lo) / 2) & (light > c.zebra_paint_l)).astype(np.uint8)
         h = k // 2 + 1
         left = cv2.dilate(paint, np.ones((1, h), np.uint8), anchor=(h - 1, 0))
         right = cv2.dilate(paint, np.ones((1, h), np.uint8), anchor=(0, 0))
@@ -33,11 +35,13 @@ def zebra_mask(lab: np.ndarray, c: ClassicalConfig) -> np.ndarray:
             left[-near:, :h] = 1
             right[-near:, -h:] = 1
         found |= (m & (left > 0) & (right > 0)).astype(np.uint8)
-    k = max(5, round(c.zebra_window * lab.shape[1]) | 1)
-    found = cv2.morphologyEx(found, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_RECT, (k, 3)))
+    k = max(c.zebra_min_window_px, round(c.zebra_window * lab.shape[1]) | 1)
+    close = cv2.getStructuringElement(cv2.MORPH_RECT, (k, c.zebra_close_rows_px))
+    found = cv2.morphologyEx(found, cv2.MORPH_CLOSE, close)
     _n, labels, stats, _ = cv2.connectedComponentsWithStats(found, connectivity=8)
     # a crossing seen from the kerb is a wide band: drop specks and tall narrow things (poles, windows)
-    ok = (stats[:, cv2.CC_STAT_AREA] >= 0.002 * found.size) & (stats[:, cv2.CC_STAT_WIDTH] >= stats[:, 3] * 1.5)
+    big = stats[:, cv2.CC_STAT_AREA] >= c.zebra_min_area * found.size
+    ok = big & (stats[:, cv2.CC_STAT_WIDTH] >= stats[:, cv2.CC_STAT_HEIGHT] * c.zebra_min_aspect)
     ok[0] = False
     return ok[labels]
 
