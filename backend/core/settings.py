@@ -24,6 +24,9 @@ class Settings(BaseSettings):
     database_url: str | None = None  #: None = ``sqlite:///<data_dir>/genie.db``
     rover_url: str | None = None  #: a real Earth Rovers SDK; None = only the built-in simulator
     samtp_checkpoint: str | None = None
+    #: a run's recording keeps one camera frame this often, this wide (most of a recording's size)
+    recording_frame_every_s: float = Field(1.0, gt=0, le=60)
+    recording_frame_width: int = Field(320, ge=64, le=1920)
     token: str | None = None  #: None = generated once and kept in ``<data_dir>/token``
     public_read: bool = True
     cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)

@@ -8,7 +8,6 @@ by URL (``?url=<the API's recording download>``).
 from __future__ import annotations
 
 import logging
-from typing import Any
 from urllib.parse import quote
 
 log = logging.getLogger(__name__)
@@ -51,16 +50,11 @@ class RerunViewer:
         return f"http://{host}:{self.web_port}/?url={quote(grpc, safe='')}"
 
     def file_url(self, host: str, rrd_url: str) -> str | None:
-        if not self.running:
+        return self.files_url(host, [rrd_url])
+
+    def files_url(self, host: str, rrd_urls: list[str]) -> str | None:
+        """The web viewer with these recordings loaded side by side (runs of one mission share a blueprint)."""
+        if not self.running or not rrd_urls:
             return None
-        return f"http://{host}:{self.web_port}/?url={quote(rrd_url, safe='')}"
-
-
-def stream_live(recorder: Any, grpc_url: str | None) -> None:
-    """Add the viewer's gRPC sink to a run's recorder, its file sink kept (called in the run's worker, which
-    reaches the viewer by URL). A recorder without rerun-sdk, or no viewer, stays as it is."""
-    if not grpc_url or getattr(recorder, "rec", None) is None:
-        return
-    import rerun as rr
-
-    recorder.rec.set_sinks(rr.FileSink(str(recorder.path)), rr.GrpcSink(grpc_url))
+        query = "&".join(f"url={quote(u, safe='')}" for u in rrd_urls)
+        return f"http://{host}:{self.web_port}/?{query}"

@@ -41,6 +41,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     run.add_argument("--time-limit", type=float, help="seconds (default: the mission's, else the rules')")
     run.add_argument("--out", help="output folder (default out/runs/<time>_<mission>)")
     run.add_argument("--no-rrd", action="store_true", help="no Rerun recording")
+    run.add_argument(
+        "--rrd-frame-every", type=float, default=1.0, metavar="S",
+        help="the recording keeps one camera frame this often (seconds; default 1): most of its size",
+    )  # fmt: skip
     run.add_argument("--quiet", action="store_true", help="no progress line")
     check = sub.add_parser("check", help="validate a mission file and print its checkpoints")
     check.add_argument("file")
@@ -101,6 +105,7 @@ def _run(args: argparse.Namespace, load_mission, MissionError) -> int:
         time_limit_s=args.time_limit,
         out_dir=out,
         rrd=not args.no_rrd,
+        rrd_frame_every_s=args.rrd_frame_every,
         vlm=vlm,
     )
     where = rover_url or f"built-in simulator ({args.scenario or mission.scenario}, {args.clock} clock)"

@@ -9,6 +9,7 @@ from typing import Any
 from genie.navigation.config import CheckpointConfig, NavigatorConfig
 from genie.navigation.control import ControlConfig
 from genie.planning import PlannerConfig
+from genie.viz.recording import RecordingConfig
 from missions import Mission
 
 
@@ -27,9 +28,15 @@ class RunOptions:
     time_limit_s: float | None = None  #: default: the mission's, else the rule file's
     out_dir: str | None = None  #: run record (JSON) and recording (.rrd) go here; None = nothing written
     rrd: bool = True
+    #: the recording keeps one camera frame (and mask) this often, at this width: most of its size
+    rrd_frame_every_s: float = 1.0
+    rrd_frame_width: int = 320
     vlm: Any = None
     navigator: dict = field(default_factory=dict)  #: NavigatorConfig overrides (see ``with_overrides``)
     camera_scale: float = 1.0  #: built-in simulator: render the front camera at this fraction of its size
+
+    def recording_config(self) -> RecordingConfig:
+        return RecordingConfig(frame_every_s=self.rrd_frame_every_s, frame_width=self.rrd_frame_width)
 
     def navigator_config(self, mission: Mission, time_limit_s: float | None, lamp: int | None) -> NavigatorConfig:
         """The navigator's config for this mission: control mode, planner strategy, time limit, the

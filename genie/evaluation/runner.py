@@ -102,7 +102,10 @@ async def _run_mission(
     if out is not None and opts.rrd:
         from genie.viz.recording import make_recorder
 
-        recorder = make_recorder(out / "run.rrd", nav.projector)
+        recorder = make_recorder(
+            out / "run.rrd", nav.projector, config=opts.recording_config(), gps_sigma_m=cfg.localization.gps_sigma_m
+        )
+        recorder.set_checkpoints([(c.latitude, c.longitude, mission.radius_for(c)) for c in mission.checkpoints])
     _listen(nav, recorder, progress)
     wall0 = time.perf_counter()
     truth: dict[str, Any] | None = None
@@ -185,8 +188,6 @@ def _listen(nav: Navigator, recorder: Any, progress: Callable[[str], None] | Non
 
     def on_cycle(info: CycleInfo) -> None:
         if recorder is not None:
-            if info.t < 1.0 and nav.status().frame is not None:
-                recorder.checkpoints(np.array([nav.checkpoint_world(i) for i in range(len(nav.targets))], float))
             recorder.cycle(info)
         if progress is not None and info.t - last[0] >= 1.0:
             last[0] = info.t
@@ -194,6 +195,7 @@ def _listen(nav: Navigator, recorder: Any, progress: Callable[[str], None] | Non
 
     nav.on_cycle = on_cycle
     nav.on_event = recorder.event if recorder is not None else None
+    nav.on_command = recorder.command if recorder is not None else None
 
 
 def _write_record(record: dict[str, Any], out: Path, recorder: Any) -> None:

@@ -68,6 +68,7 @@ class Navigator:
         on_cycle: Callable[[CycleInfo], None] | None = None,
         on_intervention: Callable[[dict], Awaitable[bool]] | None = None,
         vlm: VlmAdvisor | None = None,
+        on_command: Callable[[float, Command], None] | None = None,
         start_index: int = 0,
     ) -> None:
         self.rover, self.profile = rover, profile
@@ -76,6 +77,8 @@ class Navigator:
         self.start_index = start_index  #: resume a mission-file run after this many checkpoints
         self.clock = clock or RealClock()
         self.on_cycle, self.on_intervention, self.vlm = on_cycle, on_intervention, vlm
+        #: every command the loop sends, with its time since the run started (recordings; must not raise)
+        self.on_command = on_command
         self.result = RunResult()
         self.events = EventLog(self.clock, self.result.events, on_event)
         self.loc = Localizer(
@@ -280,6 +283,9 @@ class Navigator:
         await self.link.transmit(cmd)
         self.result.commands_sent += 1
         self.link.last_sent = cmd
+        if self.on_command is not None:
+            with contextlib.suppress(Exception):  # a recorder's bug must not end the run
+                self.on_command(self.clock.now() - self.t0, cmd)
 
     async def ask_operator(self, info: dict) -> bool:
         return self.on_intervention is not None and await self.on_intervention(info)

@@ -110,8 +110,11 @@ class PerceptionCycle:
         t_start = time.perf_counter()
         nav.recent_frames.append(frame.image)
         trav = np.asarray(await self._traversability(frame), np.float32)
+        t_perceived = time.perf_counter()
         trav, bev = self._bev(frame, trav)
+        t_bev = time.perf_counter()
         guard = await self._check_guard(bev)
+        t_guard = time.perf_counter()
         at = self._pose_at(frame.timestamp)
         plan = goal_xy = None
         if at is not None:
@@ -123,8 +126,16 @@ class PerceptionCycle:
             if goal_world is not None:
                 goal_xy = pose.to_robot(*goal_world)
                 plan = await self._plan(nav.map, bev, pose, odom, goal_xy, frame)
-        self.cycle_ms.append((time.perf_counter() - t_start) * 1e3)
-        self._report(frame, trav, bev, plan, goal_xy, guard)
+        t_end = time.perf_counter()
+        self.cycle_ms.append((t_end - t_start) * 1e3)
+        timings = {
+            "perception": (t_perceived - t_start) * 1e3,
+            "bev": (t_bev - t_perceived) * 1e3,
+            "guard": (t_guard - t_bev) * 1e3,
+            "plan": (t_end - t_guard) * 1e3,
+            "cycle": self.cycle_ms[-1],
+        }
+        self._report(frame, trav, bev, plan, goal_xy, guard, timings)
 
     async def _plan(self, local_map: LocalMap, bev: np.ndarray, pose: Pose, odom: np.ndarray, goal_xy, frame: Frame):
         nav, cfg = self.nav, self.nav.cfg
@@ -143,7 +154,7 @@ class PerceptionCycle:
             nav.sng.new_plan(nav.path_odom, frame.timestamp)
         return plan
 
-    def _report(self, frame: Frame, trav, bev, plan, goal_xy, guard: bool) -> None:
+    def _report(self, frame: Frame, trav, bev, plan, goal_xy, guard: bool, timings: dict[str, float]) -> None:
         nav = self.nav
         if nav.on_cycle is None:
             return
@@ -151,6 +162,7 @@ class PerceptionCycle:
         info = CycleInfo(
             nav.now() - nav.t0, frame, trav, bev, plan, nav.loc.pose, goal_xy, guard, nav.goal.index,
             route_xy=route.path_xy if route is not None else None, to_go_m=nav.goal.distance_to_go(),
+            frame_index=nav.result.frames, timings_ms=timings, telemetry=nav.last_telemetry, enu_frame=nav.loc.frame,
         )  # fmt: skip
         try:
             nav.on_cycle(info)

@@ -88,6 +88,11 @@ class CycleInfo:
     target_index: int
     route_xy: np.ndarray | None = None  #: (N, 2) the route to the checkpoint in the navigator's ENU frame
     to_go_m: float | None = None  #: distance still to go to the checkpoint (along the route when there is one)
+    frame_index: int = 0  #: new frames seen so far in the run (this one included)
+    #: milliseconds per stage: perception, bev (wall cue and projection), guard, plan (map, route, planner), cycle
+    timings_ms: dict[str, float] = field(default_factory=dict)
+    telemetry: Telemetry | None = None  #: the rover's last report
+    enu_frame: LocalFrame | None = None  #: the navigator's ENU frame (positions above), None before a fix
 
 
 @dataclass(frozen=True)

@@ -23,7 +23,7 @@ _LAZY = {
     "Augment": "genie.perception.augment",
     "TrainConfig": "genie.perception.train",
     "train": "genie.perception.train",
-    "VARIANTS": "genie.perception.train",
+    "VARIANTS": "genie.perception.variants",
     "evaluate": "genie.perception.evaluate",
     "iou": "genie.perception.metrics",
 }

@@ -1,18 +1,8 @@
 """Fine-tuning SAM-TP as in the paper: variants D1 / D2 / E6 / full, Adam lr 1e-6, batch 20, 10 epochs.
 
-What each variant trains (everything else is frozen, ``requires_grad=False``):
-
-- always: the learned prompt (``sam_prompt_encoder.*``) — it is new, nothing else can stand in for it;
-- ``D1``: + the last block of the decoder's two-way transformer (``sam_mask_decoder.transformer.layers.1``);
-- ``D2``: + the whole mask decoder (``sam_mask_decoder.*``, including conv_s0/conv_s1 and the heads);
-- ``E6``: + the last 6 of the 12 Hiera blocks (``image_encoder.trunk.blocks.6``–``11``), the FPN neck
-  and ``no_mem_embed`` (everything after block 5);
-- ``full``: + the whole image encoder.
-
-The memory-only tensors the released format carries stay frozen in every variant. The loss is BCE +
-Dice on all four mask tokens (token 0 counts as much as the mean of tokens 1..3, which are the
-stability fallback) plus an MSE on the IoU head, so every trainable tensor gets a gradient.
-Works on one CPU/GPU or under ``torchrun`` (DDP, one process per GPU; docs/perception.md).
+The variants (:mod:`genie.perception.variants`) say what trains; the loss is :mod:`genie.perception.losses`;
+the curve is drawn by :mod:`genie.viz.loss_curve`. Works on one CPU/GPU or under ``torchrun`` (DDP, one
+process per GPU; docs/perception.md).
 """
 
 from __future__ import annotations
@@ -30,75 +20,18 @@ import torch
 import torch.nn.functional as F
 from torch import nn
 
-from genie.perception.checkpoint import load_into, read_state_dict, save_checkpoint
+from genie.perception.checkpoint import load_into, save_checkpoint
+from genie.perception.losses import samtp_loss
 from genie.perception.samtp import SamTP
+from genie.perception.variants import VARIANTS, apply_variant
+
+__all__ = ["VARIANTS", "TrainConfig", "build_model", "train", "validate"]
+from genie.viz.loss_curve import plot_loss_curve
 
 if TYPE_CHECKING:
     from genie.perception.data import TraversabilityDataset
 
 log = logging.getLogger(__name__)
-
-VARIANTS = ("D1", "D2", "E6", "full")
-FROZEN_ALWAYS = ("maskmem_tpos_enc", "no_mem_pos_enc", "no_obj_embed_spatial", "obj_ptr_tpos_proj.")
-E6_FIRST_BLOCK = 6
-
-
-def is_trainable(name: str, variant: str) -> bool:
-    """Whether parameter ``name`` is trained in ``variant`` (the table in the module docstring)."""
-    if variant not in VARIANTS:
-        raise ValueError(f"variant must be one of {VARIANTS}, not {variant!r}")
-    if name.startswith(FROZEN_ALWAYS):
-        return False
-    if name.startswith("sam_prompt_encoder."):
-        return True
-    if variant == "D1":
-        return name.startswith("sam_mask_decoder.transformer.layers.1.")
-    if name.startswith("sam_mask_decoder."):
-        return True
-    if variant == "D2":
-        return False
-    if variant == "full":
-        return name.startswith("image_encoder.") or name == "no_mem_embed"
-    if name.startswith("image_encoder.trunk.blocks."):
-        return int(name.split(".")[3]) >= E6_FIRST_BLOCK
-    return name.startswith("image_encoder.neck.") or name == "no_mem_embed"
-
-
-def apply_variant(model: nn.Module, variant: str) -> list[str]:
-    """Set ``requires_grad`` by variant; returns the trainable parameter names."""
-    names = []
-    for name, p in model.named_parameters():
-        p.requires_grad_(is_trainable(name, variant))
-        if p.requires_grad:
-            names.append(name)
-    return names
-
-
-def dice_loss(logits: torch.Tensor, target: torch.Tensor, eps: float = 1.0) -> torch.Tensor:
-    """1 − soft Dice per mask (…×H×W → …)."""
-    p = logits.sigmoid().flatten(-2)
-    t = target.flatten(-2)
-    return 1 - (2 * (p * t).sum(-1) + eps) / (p.sum(-1) + t.sum(-1) + eps)
-
-
-def samtp_loss(
-    masks: torch.Tensor, iou_pred: torch.Tensor, target: torch.Tensor, iou_weight: float = 1.0
-) -> tuple[torch.Tensor, dict[str, float]]:
-    """masks B×4×h×w low-res logits, iou_pred B×4, target B×1×S×S in [0,1] → (loss, parts)."""
-    up = F.interpolate(masks.float(), size=target.shape[-2:], mode="bilinear", align_corners=False)
-    tgt = target.expand_as(up)
-    bce = F.binary_cross_entropy_with_logits(up, tgt, reduction="none").mean((-2, -1))
-    per_token = bce + dice_loss(up, tgt)  # B×4
-    mask_loss = (per_token[:, 0] + per_token[:, 1:].mean(1)).mean()
-    with torch.no_grad():
-        pred, gt = up > 0, tgt > 0.5
-        inter = (pred & gt).flatten(-2).sum(-1).float()
-        union = (pred | gt).flatten(-2).sum(-1).float()
-        actual = torch.where(union > 0, inter / union.clamp(min=1), torch.ones_like(union))
-    iou_loss = F.mse_loss(iou_pred.float(), actual)
-    loss = mask_loss + iou_weight * iou_loss
-    parts = {"mask": float(mask_loss.detach()), "iou_head": float(iou_loss.detach()), "iou": float(actual[:, 0].mean())}
-    return loss, parts
 
 
 @dataclass
@@ -147,34 +80,6 @@ def build_model(cfg: TrainConfig) -> SamTP:
     else:
         log.warning("no --init checkpoint: training from random weights (give a SAM2.1 Hiera-tiny or SAM-TP file)")
     return model
-
-
-def _plot_curve(history: list[dict[str, Any]], steps: list[tuple[int, float]], path: Path) -> None:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(7, 3.5))
-    if steps:
-        x, y = zip(*steps, strict=True)
-        ax.plot(x, y, color="tab:blue", alpha=0.35, lw=1, label="train loss (step)")
-        k = max(1, len(y) // 50)
-        if k > 1:
-            sm = [sum(y[max(0, i - k) : i + 1]) / len(y[max(0, i - k) : i + 1]) for i in range(len(y))]
-            ax.plot(x, sm, color="tab:blue", lw=2, label="train loss (smoothed)")
-    ax.set_xlabel("optimizer step")
-    ax.set_ylabel("loss")
-    vals = [(h["step"], h["val_iou"]) for h in history if h.get("val_iou") is not None]
-    if vals:
-        ax2 = ax.twinx()
-        ax2.plot(*zip(*vals, strict=True), "o-", color="tab:green", label="val IoU")
-        ax2.set_ylabel("val IoU")
-        ax2.set_ylim(0, 1)
-    ax.legend(loc="upper right")
-    fig.tight_layout()
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
 
 
 @torch.no_grad()
@@ -472,7 +377,7 @@ def _end_epoch(
         best = score
         save_checkpoint(model, cfg.out / "best.pt", epoch=epoch, variant=cfg.variant)
     (cfg.out / "history.json").write_text(json.dumps({"config": _jsonable(asdict(cfg)), "history": history}, indent=2))
-    _plot_curve(history, progress.step_losses, cfg.out / "loss_curve.png")
+    plot_loss_curve(history, progress.step_losses, cfg.out / "loss_curve.png")
     log.info("epoch %d: %s", epoch + 1, {k: v for k, v in rec.items() if k != "epoch"})
     return best
 
@@ -487,9 +392,3 @@ class _null:
 
 def _jsonable(d: dict[str, Any]) -> dict[str, Any]:
     return {k: (str(v) if isinstance(v, Path) else v) for k, v in d.items()}
-
-
-def trainable_summary(state_dict_path: Path) -> dict[str, int]:
-    """Tensor counts per variant for a checkpoint (handy for docs and checks)."""
-    sd = read_state_dict(state_dict_path)
-    return {v: sum(is_trainable(k, v) for k in sd) for v in VARIANTS}

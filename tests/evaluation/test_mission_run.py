@@ -40,6 +40,7 @@ def _drive(mode: str):
     return asyncio.run(go())
 
 
+@pytest.mark.slow
 def test_navigator_reaches_checkpoints_over_http_and_ends_stopped():
     result, state, history, gated = _drive("continuous")
     assert result.status == "completed" and result.checkpoints_reached == 2 and result.sdk_mission

@@ -167,6 +167,7 @@ def test_stuck_inside_the_radius_reports_the_checkpoint_there(stuck_margin):
     assert_ends_stopped(rover)
 
 
+@pytest.mark.slow
 def test_operator_intervention_callback_resumes():
     calls = []
 
@@ -298,6 +299,7 @@ def _walled_run(route_enabled: bool):
     return run(nav), rover, np.array(path)
 
 
+@pytest.mark.slow
 def test_the_route_over_the_remembered_map_leads_round_a_wall_the_bev_cannot_see_past():
     r, rover, path = _walled_run(True)
     assert r.status == "completed", r.message
@@ -310,6 +312,7 @@ def test_the_route_over_the_remembered_map_leads_round_a_wall_the_bev_cannot_see
     assert r2.status != "completed" or (r2.recoveries > 0 and r2.elapsed_s > 1.5 * r.elapsed_s)  # 2, 136 s vs 54 s
 
 
+@pytest.mark.slow
 def test_a_stall_against_what_the_camera_missed_is_a_collision_and_recovery_goes_round():
     clock = FakeClock()
     rover = WalledRover(clock, checkpoints_enu=((0.0, 10.0),))
@@ -326,6 +329,7 @@ def test_a_stall_against_what_the_camera_missed_is_a_collision_and_recovery_goes
     assert_ends_stopped(rover)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("backoff_m", [0.4, 0.0])
 def test_a_robot_pinned_against_a_post_backs_off_before_it_turns(backoff_m):
     clock = FakeClock()

@@ -14,8 +14,10 @@ import torch
 
 from genie.cli import main
 from genie.perception.checkpoint import read_state_dict
+from genie.perception.losses import samtp_loss
 from genie.perception.samtp import SamTP
-from genie.perception.train import VARIANTS, TrainConfig, apply_variant, samtp_loss, train
+from genie.perception.train import TrainConfig, train
+from genie.perception.variants import VARIANTS, apply_variant
 from tests.samtp_helpers import randomize_, write_dataset
 
 MEMORY_ONLY = {"maskmem_tpos_enc", "no_mem_pos_enc", "no_obj_embed_spatial", "obj_ptr_tpos_proj.weight"}

@@ -158,6 +158,7 @@ def _raw(url: str, data: bytes, read_s: float = 5.0) -> bytes:
         return out
 
 
+@pytest.mark.slow
 def test_big_bodies_are_refused_before_they_are_read(srv):
     # a declared 300 MB: 413 before a byte of the body is sent, token or not
     head = (

@@ -7,6 +7,7 @@ from __future__ import annotations
 import json
 import sqlite3
 import time
+from pathlib import Path
 
 import pytest
 from websockets.sync.client import connect
@@ -151,6 +152,22 @@ def test_run_flow_checkpoint_intervention_teleop_score(server: LiveServer):
     rec = server.get(f"/api/runs/{rid}/recording")
     assert rec.status_code == 200 and rec.content[:3] == b"RRF" and len(rec.content) > 1000
     assert f"genie-run-{rid}.rrd" in rec.headers["content-disposition"]
+    # read back: the recording holds the data layers and the blueprint, and its event log is the navigator's
+    # events as the database has them
+    import tempfile
+
+    from genie.viz.rrd_contents import read_contents
+
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "run.rrd"
+        path.write_bytes(rec.content)
+        contents = read_contents(path)
+    for entity in ("/camera/image", "/camera/traversability", "/bev/paths/chosen", "/map/gps", "/commands/linear"):
+        assert entity in contents, (entity, sorted(contents))
+    assert any("ViewBlueprint" in c.archetypes for c in contents.values())
+    nav_kinds = {"mission_started", "setup", "checkpoint_reached", "hold", "release", "run_end", "collision_guard"}
+    nav_events = [k for k in kinds if k in nav_kinds]
+    assert contents["/events"].rows >= len(nav_events), (contents["/events"].rows, nav_events)
     traj = server.get(f"/api/runs/{rid}/trajectory").json()["points"]
     assert len(traj) > 5 and all(len(p) == 4 for p in traj)
     listed = server.get("/api/runs", params={"status": "stopped", "mission_id": m["id"]}).json()
@@ -159,6 +176,9 @@ def test_run_flow_checkpoint_intervention_teleop_score(server: LiveServer):
     assert server.get("/api/runs", params={"status": "bogus"}).status_code == 422
     viewer = server.get(f"/api/runs/{rid}/viewer").json()
     assert viewer["url"] is None and "off" in viewer["reason"]  # GENIE_RERUN=false in the tests
+    both = server.get("/api/runs/compare/viewer", params={"ids": [rid, rid]}).json()
+    assert both["url"] is None and "off" in both["reason"]
+    assert server.get("/api/runs/compare/viewer", params={"ids": [rid]}).status_code == 422  # two or more
 
 
 def test_pause_resume_estop_and_impossible_transitions(server: LiveServer):

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import asyncio
 from pathlib import Path
+from typing import Annotated
 
 from fastapi import APIRouter, HTTPException, Query, Request, Response, status
 from fastapi.responses import FileResponse
@@ -71,6 +72,8 @@ def start_run(body: RunCreate, s: SessionDep, manager: ManagerDep, settings: Set
         perception=perception,
         samtp_checkpoint=settings.samtp_checkpoint,
         clock=settings.sim_clock,
+        rrd_frame_every_s=settings.recording_frame_every_s,
+        rrd_frame_width=settings.recording_frame_width,
     )
     supervision = Supervision(
         live_fps=settings.live_fps,
@@ -240,6 +243,28 @@ def run_recording(run_id: int, s: SessionDep, manager: ManagerDep) -> Response:
         filename=f"genie-run-{run_id}.rrd",
         headers={"Access-Control-Allow-Origin": "*"},
     )
+
+
+@router.get("/compare/viewer", response_model=ViewerOut, dependencies=[Read], responses=_404)
+def compare_viewer(
+    request: Request,
+    s: SessionDep,
+    manager: ManagerDep,
+    settings: SettingsDep,
+    ids: Annotated[list[int], Query(min_length=2, max_length=8)],
+) -> ViewerOut:
+    """A Rerun web viewer link with the recordings of two or more finished runs loaded together."""
+    viewer = manager.rerun
+    if viewer is None or not viewer.running:
+        return ViewerOut(url=None, live=False, reason="the Rerun viewer is off or failed")
+    host = settings.host_for_links or request.url.hostname or "127.0.0.1"
+    urls = []
+    for run_id in ids:
+        run = get_run(s, run_id)
+        if not run.recording_path:
+            raise HTTPException(409, f"run {run_id} has no recording")
+        urls.append(str(request.url_for("run_recording", run_id=run_id).replace(hostname=host)))
+    return ViewerOut(url=viewer.files_url(host, urls), live=False)
 
 
 @router.get("/{run_id}/viewer", response_model=ViewerOut, dependencies=[Read], responses=_404)

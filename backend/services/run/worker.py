@@ -24,7 +24,6 @@ from dataclasses import replace
 from multiprocessing.connection import Connection
 from typing import Any
 
-from backend.services.rerun_viewer import stream_live
 from backend.services.run import channel as ch
 from backend.services.run.media import MediaThread
 from backend.services.run.reports import ReportSender, plain
@@ -205,7 +204,7 @@ class RunWorker:
         ]
         projector = cfg.bev_projector(spec.profile)
         self.frame.gps_sigma_m = cfg.localization.gps_sigma_m
-        self.recorder = self.media.recorder = self._make_recorder(projector)
+        self.recorder = self.media.recorder = self._make_recorder(projector, cfg.localization.gps_sigma_m)
         self.media.projector = projector
         self.event("run_start", {"rover": spec.rover_id, "url": spec.rover_url, "scenario": spec.scenario})
         reached = 0
@@ -223,6 +222,7 @@ class RunWorker:
                 on_event=self._on_nav_event,
                 on_cycle=self._on_cycle,
                 on_intervention=self._await_operator,
+                on_command=self._on_command,
             )
             self.nav = nav
             if self.hold is not None:
@@ -256,15 +256,23 @@ class RunWorker:
                 await model.aclose()
         return final
 
-    def _make_recorder(self, projector: Any) -> Any:
+    def _make_recorder(self, projector: Any, gps_sigma_m: float) -> Any:
+        """The run's recording in the mission's frame, streamed to the live viewer too when it runs."""
         from genie.viz.recording import make_recorder
 
-        if self.spec.recording_path is None:
+        spec = self.spec
+        if spec.recording_path is None:
             return None
-        rec = make_recorder(self.spec.recording_path, projector)
-        with contextlib.suppress(Exception):  # a viewer that cannot be reached must not stop the run
-            stream_live(rec, self.spec.rerun_grpc_url)
+        rec = make_recorder(
+            spec.recording_path, projector, self.frame.frame, spec.options.recording_config(),
+            gps_sigma_m=gps_sigma_m, live_url=spec.rerun_grpc_url,
+        )  # fmt: skip
+        rec.set_checkpoints([(c.latitude, c.longitude, spec.mission.radius_for(c)) for c in spec.mission.checkpoints])
         return rec
+
+    def _on_command(self, t: float, cmd: Command) -> None:
+        if self.recorder is not None:
+            self.recorder.command(self.elapsed_before + t, cmd)
 
     async def _link_lost(self, result: RunResult) -> None:
         """Keep sending stops until the rover takes one, then wait for the operator to resume."""
