@@ -8,6 +8,8 @@ Chromium through Playwright (software WebGL: no GPU needed).
 
 from __future__ import annotations
 
+import os
+import signal
 import subprocess
 import sys
 import time
@@ -27,6 +29,7 @@ def main() -> None:
         [rerun_cli(), "--serve-web", "--web-viewer-port", str(WEB_PORT), "--port", str(GRPC_PORT), str(rrd)],
         stdout=subprocess.DEVNULL,
         stderr=subprocess.DEVNULL,
+        start_new_session=True,  # the CLI wrapper starts the viewer as a child: end the whole group
     )
     try:
         time.sleep(5)
@@ -50,7 +53,7 @@ def main() -> None:
             page.screenshot(path=str(out))
             browser.close()
     finally:
-        viewer.terminate()
+        os.killpg(viewer.pid, signal.SIGTERM)
         viewer.wait(10)
     print(out)
 

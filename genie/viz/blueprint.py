@@ -32,6 +32,7 @@ def run_blueprint() -> Any:
             ),
             column_shares=[2, 2, 2],
         ),
-        rrb.TimePanel(timeline="mission_time"),
-        collapse_panels=False,
+        rrb.BlueprintPanel(state="collapsed"),
+        rrb.SelectionPanel(state="collapsed"),
+        rrb.TimePanel(timeline="mission_time", state="collapsed"),
     )
