@@ -77,7 +77,8 @@ class Navigator:
         self.start_index = start_index  #: resume a mission-file run after this many checkpoints
         self.clock = clock or RealClock()
         self.on_cycle, self.on_intervention, self.vlm = on_cycle, on_intervention, vlm
-        #: every command the loop sends, with its time since the run started (recordings; must not raise)
+        #: every command that goes to the rover — the loop's, the keeper's, ``stop_now``'s, the last stop —
+        #: with its time since the run started (recordings)
         self.on_command = on_command
         self.result = RunResult()
         self.events = EventLog(self.clock, self.result.events, on_event)
@@ -91,6 +92,7 @@ class Navigator:
         self.stall = StallWatch(cfg.stall)
         self.goal = GoalTracker(cfg, self.loc, self.clock, self.stuck)
         self.link = RoverLink(rover, self.clock, cfg.lamp, cfg.exits, self.result, self.event)
+        self.link.on_sent = self._command_sent
         self.checkpoints = CheckpointProtocol(
             rover, self.goal, cfg.checkpoints, self.clock, self.result, self.event, self.send, self._on_reached
         )
@@ -283,9 +285,10 @@ class Navigator:
         await self.link.transmit(cmd)
         self.result.commands_sent += 1
         self.link.last_sent = cmd
+
+    def _command_sent(self, cmd: Command) -> None:
         if self.on_command is not None:
-            with contextlib.suppress(Exception):  # a recorder's bug must not end the run
-                self.on_command(self.clock.now() - self.t0, cmd)
+            self.on_command(self.clock.now() - self.t0, cmd)
 
     async def ask_operator(self, info: dict) -> bool:
         return self.on_intervention is not None and await self.on_intervention(info)

@@ -37,6 +37,8 @@ class RoverLink:
         self.last_sent: Command | None = None
         self.last_sent_t = clock.now()
         self.cmd_decided_t = clock.now()  #: when the loop last decided a command (the keeper's hold limit)
+        #: every command that went out, whoever sent it (the loop, the keeper, an e-stop, the last stop)
+        self.on_sent: Callable[[Command], None] | None = None
 
     def reset(self) -> None:
         now = self.clock.now()
@@ -73,7 +75,13 @@ class RoverLink:
                 return False
             await self.request(self.rover.control(cmd.linear, cmd.angular, self.lamp), proves_alive=False)
             self.last_sent_t = self.clock.now()
+        self._sent(cmd)
         return True
+
+    def _sent(self, cmd: Command) -> None:
+        if self.on_sent is not None:
+            with contextlib.suppress(Exception):  # a recorder's bug must not stop a command
+                self.on_sent(cmd)
 
     async def keep_commands(self, period_s: float, hold_s: float) -> None:
         """Beside the loop: no gap longer than ``period_s`` between commands while the loop is busy — the
@@ -99,6 +107,7 @@ class RoverLink:
                 await asyncio.wait_for(self.rover.control(0.0, 0.0, self.lamp), timeout=self.exits.final_stop_timeout_s)
                 self.result.stop_sent = True
                 self.last_sent = STOP
+                self._sent(STOP)
                 return
             except MissionNotStarted:
                 # the SDK ended the session (final checkpoint): our stop went out before the report

@@ -12,9 +12,10 @@ step through frames or seconds alike:
 - ``/map/*`` in the map's ENU frame (the mission's origin where one is given): GPS fixes with their σ as
   radii, the filtered pose and its 1-σ covariance ellipse, the trajectory, the route and the checkpoints
   with their radii, labelled with the time each was reached;
-- ``/commands/{linear,angular}`` every command sent, and ``/commands/source`` (navigator, teleop, hold,
-  stop) when it changes; ``/telemetry/*`` every telemetry field as scalars; ``/timings/*`` milliseconds per
-  stage (perception, BEV, guard, plan, cycle); ``/events`` the navigator's events as a text log with levels.
+- ``/commands/{linear,angular}`` every command that went to the rover (the loop's, the command keeper's,
+  an e-stop's, the last stop), and ``/commands/source`` (navigator, teleop, hold, stop) when it changes;
+  ``/telemetry/*`` every telemetry field as scalars; ``/timings/*`` milliseconds per stage (perception, BEV,
+  guard, plan, cycle); ``/events`` the navigator's events as a text log with levels.
 
 A blueprint (:mod:`genie.viz.blueprint`) goes with every recording. Frames are logged at most every
 ``RecordingConfig.frame_every_s`` and rows are batched into chunks for ``flush_s``: a recording is mostly

@@ -21,8 +21,12 @@ ALWAYS_OPEN = {"/api/health", "/", "/api/docs"}  #: /api/docs: a static page (Sw
 ALWAYS_TOKEN = {"/api/auth"}
 
 
+#: routes whose required query parameters the walk fills in (a path parameter becomes 1)
+REQUIRED_QUERY = {"/api/runs/compare/viewer": "?ids=1&ids=1"}
+
+
 def _fill(path: str) -> str:
-    return re.sub(r"\{[^}]+\}", "1", path)
+    return re.sub(r"\{[^}]+\}", "1", path) + REQUIRED_QUERY.get(path, "")
 
 
 def _routes(app, want_get: bool) -> list[tuple[str, str]]:

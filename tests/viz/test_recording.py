@@ -66,7 +66,9 @@ def test_timelines_and_row_counts_agree_with_the_run_record(recorded):
     cycle = contents["/timings/cycle_ms"]
     assert {"mission_time", "rover_time", "frame"} <= cycle.timelines
     assert cycle.rows == result["frames"]  # one perception cycle per new frame
-    assert contents["/commands/linear"].rows == result["commands_sent"] > 0
+    # every command that went to the rover: the loop's, the keeper's refreshes, and the last stop
+    sent = result["commands_sent"] + result["commands_refreshed"] + int(result["stop_sent"])
+    assert contents["/commands/linear"].rows == sent and result["commands_sent"] > 0
     assert "mission_time" in contents["/commands/linear"].timelines
     assert "rover_time" not in contents["/commands/linear"].timelines  # a command has no frame time of its own
     assert contents["/events"].rows == len(result["events"])

@@ -310,9 +310,10 @@ class RunWorker:
                     return True
                 if self.iv_active:
                     start = self.iv_seq
-                cmd = self._teleop_command() if self.iv_active else None
+                cmd = (self._teleop_command() if self.iv_active else None) or Command(0.0, 0.0, "hold: asking")
                 with contextlib.suppress(Exception):
-                    await self.rover.control(cmd.linear if cmd else 0.0, cmd.angular if cmd else 0.0, nav.cfg.lamp)
+                    await self.rover.control(cmd.linear, cmd.angular, nav.cfg.lamp)
+                    self._on_command(nav.status().t, cmd)
                 await asyncio.sleep(nav.cfg.tick_s)
             return False
         finally:
