@@ -49,12 +49,7 @@ def plan_message(
     if plan is None:
         return msg
     msg["status"] = plan.status
-    survivors = np.asarray(plan.survivors, int)
-    if len(survivors):
-        pick = survivors[np.linspace(0, len(survivors) - 1, min(max_candidates, len(survivors))).astype(int)]
-        msg["candidates"] = [
-            polyline(plan.candidates_xy_m[i][: max(2, int(plan.free_points[i]))], step=8) for i in pick
-        ]
+    msg["candidates"] = [polyline(c, step=8) for c in plan.free_candidates(max_candidates)]
     msg["branches"] = [polyline(b.path_xy_m) for b in getattr(plan, "branches", [])]
     if plan.ok:
         msg["chosen"] = polyline(plan.path_xy_m)

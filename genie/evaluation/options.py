@@ -8,6 +8,7 @@ from typing import Any
 
 from genie.navigation.config import CheckpointConfig, NavigatorConfig
 from genie.navigation.control import ControlConfig
+from genie.navigation.types import Target
 from genie.planning import PlannerConfig
 from genie.viz.recording import RecordingConfig
 from missions import Mission
@@ -49,3 +50,8 @@ class RunOptions:
             lamp=lamp,
         )
         return cfg.with_overrides(self.navigator) if self.navigator else cfg
+
+
+def mission_targets(mission: Mission) -> list[Target]:
+    """The mission's checkpoints as the navigator's targets, each with the radius the mission gives it."""
+    return [Target(c.sequence, c.latitude, c.longitude, mission.radius_for(c), c.name) for c in mission.checkpoints]

@@ -21,10 +21,10 @@ from typing import Any
 import httpx
 import numpy as np
 
-from genie.evaluation.options import RunOptions
+from genie.evaluation.options import RunOptions, mission_targets
 from genie.evaluation.signal_stop import SignalStop, confirm_stop
 from genie.geometry.robots import get_profile
-from genie.navigation import CycleInfo, Navigator, RunResult, Target
+from genie.navigation import CycleInfo, Navigator, RunResult
 from genie.perception.factory import build_model
 from genie.rover import EarthRoverClient
 from genie.sim.catalog import is_dark, mission_scenario
@@ -94,7 +94,7 @@ async def _run_mission(
         clock = SimStepClock(url)
     model = build_model(opts.perception, opts.samtp_checkpoint, url if sim is not None else None)
     cfg = opts.navigator_config(mission, limit, 1 if scenario is not None and is_dark(scenario) else None)
-    targets = [Target(c.sequence, c.latitude, c.longitude, mission.radius_for(c), c.name) for c in mission.checkpoints]
+    targets = mission_targets(mission)
     out = Path(opts.out_dir) if opts.out_dir else None
     rover = EarthRoverClient(url, timeout_s=30.0 if clock is not None else 5.0)
     nav = Navigator(rover, model, profile, cfg, targets=targets, clock=clock, vlm=opts.vlm)
@@ -105,7 +105,7 @@ async def _run_mission(
         recorder = make_recorder(
             out / "run.rrd", nav.projector, config=opts.recording_config(), gps_sigma_m=cfg.localization.gps_sigma_m
         )
-        recorder.set_checkpoints([(c.latitude, c.longitude, mission.radius_for(c)) for c in mission.checkpoints])
+        recorder.set_checkpoints(targets)
     _listen(nav, recorder, progress)
     wall0 = time.perf_counter()
     truth: dict[str, Any] | None = None

@@ -22,14 +22,11 @@ def _end_bearing_error(path: np.ndarray, goal_bearing_rad: float) -> float:
     return abs(math.atan2(float(end[0]), float(end[1])) - goal_bearing_rad)
 
 
-def prefer_full_branch(
-    plan: Plan, horizon_m: float, cfg: PathChoiceConfig | None = None, max_goal_angle_rad: float | None = None
-) -> np.ndarray:
+def prefer_full_branch(plan: Plan, horizon_m: float, cfg: PathChoiceConfig | None = None) -> np.ndarray:
     """The path to follow: the plan's, unless it is a stub cut short by an obstacle or a remembered dead
     end while another branch runs the whole window roughly toward the goal (the planner's angular
     selection alone happily picks a 3 m stub that points at the goal: a local minimum in the making)."""
     cfg = cfg or PathChoiceConfig()
-    limit = cfg.max_goal_angle_rad if max_goal_angle_rad is None else max_goal_angle_rad
     chosen = plan.path_xy_m
     if chosen is None or path_length(chosen) >= cfg.stub_fraction * horizon_m:
         return chosen
@@ -38,20 +35,16 @@ def prefer_full_branch(
         if path_length(b.path_xy_m) < cfg.full_fraction * horizon_m:
             continue
         err = _end_bearing_error(b.path_xy_m, plan.goal_bearing_rad)
-        if err < limit and err < best_err:
+        if err < cfg.max_goal_angle_rad and err < best_err:
             best, best_err = b.path_xy_m, err
     return chosen if best is None else best
 
 
-def fallback_path(
-    plan: Plan, min_free_m: float | None = None, goal_weight_m: float | None = None, cfg: PathChoiceConfig | None = None
-) -> np.ndarray | None:
+def fallback_path(plan: Plan, cfg: PathChoiceConfig | None = None) -> np.ndarray | None:
     """When no whole path is free (myopic perception sees a metre or two), the free beginning of the
     candidate that gets furthest toward the goal, or None. Followed slowly: the speed limit is the free
     distance, and the collision guard still watches every frame."""
     cfg = cfg or PathChoiceConfig()
-    min_free = cfg.creep_min_free_m if min_free_m is None else min_free_m
-    weight = cfg.creep_goal_weight_m if goal_weight_m is None else goal_weight_m
     cands, free = plan.candidates_xy_m, plan.free_points
     if cands is None or free is None or len(cands) == 0:
         return None
@@ -59,9 +52,10 @@ def fallback_path(
     for i in np.flatnonzero(free >= 2):
         part = cands[i, : int(free[i])]
         length = path_length(part)
-        if length < min_free:
+        if length < cfg.creep_min_free_m:
             continue
-        score = min(length, cfg.creep_max_length_m) - weight * _end_bearing_error(part, plan.goal_bearing_rad)
+        err = _end_bearing_error(part, plan.goal_bearing_rad)
+        score = min(length, cfg.creep_max_length_m) - cfg.creep_goal_weight_m * err
         if score > best_score:
             best, best_score = part, score
     return None if best is None else best.copy()
@@ -71,6 +65,6 @@ def path_to_follow(plan: Plan, horizon_m: float, cfg: PathChoiceConfig) -> tuple
     """(the robot-frame path to follow or None, whether it is a creep along a partly free candidate)."""
     follow = prefer_full_branch(plan, horizon_m, cfg) if plan.ok else None
     if follow is None and cfg.creep_when_no_path:
-        follow = fallback_path(plan, cfg=cfg)
+        follow = fallback_path(plan, cfg)
         return follow, follow is not None
     return follow, False

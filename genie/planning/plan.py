@@ -56,6 +56,15 @@ class Plan:
     def ok(self) -> bool:
         return self.status == "ok"
 
+    def free_candidates(self, max_paths: int) -> list[np.ndarray]:
+        """Up to ``max_paths`` surviving candidates, evenly sampled, each cut where it stops being free (at
+        least two points): what viewers draw of the bank."""
+        survivors = np.asarray(self.survivors, int)
+        if not len(survivors):
+            return []
+        pick = survivors[np.linspace(0, len(survivors) - 1, min(max_paths, len(survivors))).astype(int)]
+        return [self.candidates_xy_m[i][: max(2, int(self.free_points[i]))] for i in pick]
+
     @property
     def goal_relation(self) -> str:
         """ "here", "ahead", "left", "right" or "behind" — what control should do before driving."""

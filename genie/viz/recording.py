@@ -83,9 +83,7 @@ class NullRecorder:
 
     def command(self, t: float, cmd: Any) -> None: ...
 
-    def checkpoints(self, xy: np.ndarray) -> None: ...
-
-    def set_checkpoints(self, latlon_radius: list[tuple[float, float, float]]) -> None: ...
+    def set_checkpoints(self, targets: list[Any]) -> None: ...
 
     def close(self) -> None: ...
 
@@ -224,13 +222,7 @@ class RerunRecorder:
         fused: list[np.ndarray] = []
         chosen: list[np.ndarray] = []
         if plan is not None:
-            survivors = np.asarray(plan.survivors, int)
-            if len(survivors):
-                pick = survivors[
-                    np.linspace(0, len(survivors) - 1, min(self.cfg.max_candidates, len(survivors))).astype(int)
-                ]
-                step = self.cfg.candidate_step
-                cands = [pix(plan.candidates_xy_m[i][: max(2, int(plan.free_points[i]))], step) for i in pick]
+            cands = [pix(c, self.cfg.candidate_step) for c in plan.free_candidates(self.cfg.max_candidates)]
             fused = [pix(b.path_xy_m) for b in getattr(plan, "branches", []) if len(b.path_xy_m) >= 2]
             if plan.ok and plan.path_xy_m is not None:
                 chosen = [pix(plan.path_xy_m)]
@@ -316,15 +308,11 @@ class RerunRecorder:
             self._reached.append(t)
             self._log_checkpoints()
 
-    def set_checkpoints(self, latlon_radius: list[tuple[float, float, float]]) -> None:
-        """The mission's checkpoints (lat, lon, radius m); drawn once a frame to draw them in is known."""
-        self._pending_cps = list(latlon_radius)
+    def set_checkpoints(self, targets: list[Any]) -> None:
+        """The mission's checkpoints (``Target``: latitude, longitude, radius_m); drawn once a frame to draw
+        them in is known."""
+        self._pending_cps = [(t.latitude, t.longitude, t.radius_m) for t in targets]
         self._flush_checkpoints(None)
-
-    def checkpoints(self, xy: np.ndarray) -> None:
-        """Checkpoints already in the map frame (default radius), for callers without geodetic ones."""
-        self._cps = [(float(x), float(y), 1.5) for x, y in np.asarray(xy, float)]
-        self._log_checkpoints()
 
     def _flush_checkpoints(self, src: LocalFrame | None) -> None:
         frame = self.map_frame or src
@@ -362,15 +350,17 @@ class RerunRecorder:
 def optimize(path: Path, timeout_s: float = 120.0) -> bool:
     """Compact a finished recording's chunks in place with the ``rerun`` CLI; False (file untouched) when
     the CLI is missing or fails."""
-    import shutil
     import subprocess
-    import sys
 
-    exe = shutil.which("rerun") or str(Path(sys.executable).with_name("rerun"))
+    from genie.viz.rrd_contents import rerun_cli
+
     tmp = path.with_suffix(".optimizing.rrd")
     try:
         subprocess.run(
-            [exe, "rrd", "optimize", str(path), "-o", str(tmp)], check=True, capture_output=True, timeout=timeout_s
+            [rerun_cli(), "rrd", "optimize", str(path), "-o", str(tmp)],
+            check=True,
+            capture_output=True,
+            timeout=timeout_s,
         )
         tmp.replace(path)
         return True

@@ -29,6 +29,7 @@ from backend.services.run.media import MediaThread
 from backend.services.run.reports import ReportSender, plain
 from backend.services.run.spec import FINAL_STATUS, WorkerSpec
 from backend.services.run.telemetry import MissionFrame
+from genie.evaluation.options import mission_targets
 from genie.navigation import CycleInfo, Navigator, RunResult, Target
 from genie.navigation.control import Command
 from genie.perception.factory import build_model
@@ -199,12 +200,10 @@ class RunWorker:
             return "failed", f"could not start: {exc}"
         rules_limit = mission.time_limit_s
         cfg = opts.navigator_config(mission, rules_limit, spec.lamp)
-        targets = [
-            Target(c.sequence, c.latitude, c.longitude, mission.radius_for(c), c.name) for c in mission.checkpoints
-        ]
+        targets = mission_targets(mission)
         projector = cfg.bev_projector(spec.profile)
         self.frame.gps_sigma_m = cfg.localization.gps_sigma_m
-        self.recorder = self.media.recorder = self._make_recorder(projector, cfg.localization.gps_sigma_m)
+        self.recorder = self.media.recorder = self._make_recorder(projector, cfg.localization.gps_sigma_m, targets)
         self.media.projector = projector
         self.event("run_start", {"rover": spec.rover_id, "url": spec.rover_url, "scenario": spec.scenario})
         reached = 0
@@ -256,7 +255,7 @@ class RunWorker:
                 await model.aclose()
         return final
 
-    def _make_recorder(self, projector: Any, gps_sigma_m: float) -> Any:
+    def _make_recorder(self, projector: Any, gps_sigma_m: float, targets: list[Target]) -> Any:
         """The run's recording in the mission's frame, streamed to the live viewer too when it runs."""
         from genie.viz.recording import make_recorder
 
@@ -267,7 +266,7 @@ class RunWorker:
             spec.recording_path, projector, self.frame.frame, spec.options.recording_config(),
             gps_sigma_m=gps_sigma_m, live_url=spec.rerun_grpc_url,
         )  # fmt: skip
-        rec.set_checkpoints([(c.latitude, c.longitude, spec.mission.radius_for(c)) for c in spec.mission.checkpoints])
+        rec.set_checkpoints(targets)
         return rec
 
     def _on_command(self, t: float, cmd: Command) -> None:
