@@ -11,7 +11,7 @@ from __future__ import annotations
 import logging
 import os
 import tempfile
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
@@ -36,10 +36,21 @@ class PathBank:
     travel_bearings_rad: np.ndarray  #: (N, P-1) bearing of every segment (direction of travel)
     config_key: str
     ranges_m: np.ndarray  #: (N, P) distance of every point from the robot
+    _memo: dict = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def size(self) -> int:
         return int(self.paths_xy_m.shape[0])
+
+    def cells_beyond(self, clearance_m: float) -> np.ndarray:
+        """``cells`` with every point nearer the robot than ``clearance_m`` replaced by one past the
+        last cell (``grid.rows · grid.cols``): a gather from a map with one extra, never-blocked cell
+        at the end then ignores those points without a second pass. Kept per clearance."""
+        key = ("beyond", float(clearance_m))
+        if key not in self._memo:
+            sentinel = self.grid.rows * self.grid.cols
+            self._memo[key] = np.where(self.ranges_m >= clearance_m, self.cells, sentinel)
+        return self._memo[key]
 
 
 def bearing_rad(dx_right: np.ndarray, dy_forward: np.ndarray) -> np.ndarray:

@@ -50,31 +50,39 @@ def batched_kmeans(features: np.ndarray, seeds: list[np.ndarray], iterations: in
     k = len(seeds[i])). Returns labels (runs, n) and inertia (runs,). Unused centre slots are masked out.
     """
     n, dims = features.shape
+    runs = len(seeds)
     ks = np.array([len(s) for s in seeds])
     kmax = int(ks.max())
-    centres = np.zeros((len(seeds), kmax, dims))
+    # every run's centres side by side, (runs · kmax, dims): each Lloyd step is two plain 2-D products
+    centres = np.zeros((runs * kmax, dims))
     for i, s in enumerate(seeds):
-        centres[i, : len(s)] = features[s]
-    active = np.arange(kmax)[None, :] < ks[:, None]  # (R, kmax)
+        centres[i * kmax : i * kmax + len(s)] = features[s]
+    active = (np.arange(kmax)[None, :] < ks[:, None]).ravel()
     xsq = (features**2).sum(axis=1)
-    labels = np.full((len(seeds), n), -1)
+    slots = np.arange(runs * kmax).reshape(runs, kmax)[None, :, :]
+    labels = np.full((n, runs), -1)
     for _ in range(iterations):
-        d2 = xsq[None, :, None] - 2.0 * np.matmul(features[None], centres.transpose(0, 2, 1))
-        d2 += (centres**2).sum(axis=2)[:, None, :]
-        d2 = np.where(active[:, None, :], d2, np.inf)
-        new = d2.argmin(axis=2)
+        new = _squared_distances(features, xsq, centres, active).reshape(n, runs, kmax).argmin(axis=2)
         if np.array_equal(new, labels):
             break
         labels = new
-        onehot = (labels[:, :, None] == np.arange(kmax)[None, None, :]).astype(features.dtype)
-        counts = onehot.sum(axis=1)  # (R, kmax)
-        sums = np.matmul(onehot.transpose(0, 2, 1), features[None])
-        nonempty = counts > 0
-        centres = np.where(nonempty[:, :, None], sums / np.maximum(counts, 1)[:, :, None], centres)
-    d2 = xsq[None, :, None] - 2.0 * np.matmul(features[None], centres.transpose(0, 2, 1))
-    d2 += (centres**2).sum(axis=2)[:, None, :]
-    inertia = np.maximum(np.take_along_axis(d2, labels[:, :, None], axis=2)[:, :, 0], 0).sum(axis=1)
-    return labels, inertia
+        onehot = (labels[:, :, None] + slots[:, :, :1] == slots).reshape(n, -1).astype(features.dtype)
+        counts = onehot.sum(axis=0)
+        sums = onehot.T @ features
+        centres = np.where(counts[:, None] > 0, sums / np.maximum(counts, 1)[:, None], centres)
+    d2 = _squared_distances(features, xsq, centres, active).reshape(n, runs, kmax)
+    inertia = np.maximum(np.take_along_axis(d2, labels[:, :, None], axis=2)[:, :, 0], 0).sum(axis=0)
+    return labels.T.copy(), inertia
+
+
+def _squared_distances(features: np.ndarray, xsq: np.ndarray, centres: np.ndarray, active: np.ndarray) -> np.ndarray:
+    """(n, runs · kmax) squared distance of every point to every centre slot; inf for unused slots."""
+    csq = np.where(active, (centres**2).sum(axis=1), np.inf)
+    d2 = features @ centres.T
+    d2 *= -2.0
+    d2 += xsq[:, None]
+    d2 += csq[None, :]
+    return d2
 
 
 def silhouette(distances: np.ndarray, labels: np.ndarray) -> float:

@@ -12,6 +12,7 @@ splitting and separating branches), ``selection`` (which branch), ``plan`` (the 
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import time
@@ -26,7 +27,14 @@ from genie.planning.config import PlannerConfig
 from genie.planning.cost import CostMaps, build_cost_maps
 from genie.planning.fusion import angle_diff, assign_to_centres, cluster_paths, compact_labels, merge_clusters
 from genie.planning.plan import Branch, Plan
-from genie.planning.routes import fuse_branch, mark_dead_ends, separated_pairs, single_branch, split_incoherent
+from genie.planning.routes import (
+    fuse_branch,
+    goal_misalignments,
+    mark_dead_ends,
+    separated_pairs,
+    single_branch,
+    split_incoherent,
+)
 from genie.planning.score import PathScores, score_bank
 from genie.planning.selection import select_angular, select_euclidean, select_kmeans_only, select_no_fusion
 
@@ -82,16 +90,16 @@ class Planner:
         survivors = scores.survivors
         labels, n_clusters = self._cluster(bank, scores, maps)
         t = _lap(timings, "cluster", t)
+        misalign = goal_misalignments(bank, survivors, goal_bearing)
         clusters = [
-            fuse_branch(bank, survivors[labels == c], scores, maps, cfg, goal_bearing)
-            for c in range(int(labels.max()) + 1)
+            fuse_branch(bank, survivors[labels == c], scores, maps, cfg, misalign) for c in range(int(labels.max()) + 1)
         ]
         if cfg.strategy == "kmeans_only":
             branches = clusters
             t = _lap(timings, "fuse", t)
             chosen = select_kmeans_only(branches, scores.costs, survivors, goal, cfg.beta)
         else:
-            branches, t = self._merge_and_fuse(bank, clusters, scores, maps, goal_bearing, timings, t)
+            branches, t = self._merge_and_fuse(bank, clusters, scores, maps, misalign, timings, t)
             chosen = self._select(branches, bank, scores, maps, goal, goal_inside)
         timings["select"] = (time.perf_counter() - t) * 1e3
         timings["total"] = (time.perf_counter() - t0) * 1e3
@@ -193,13 +201,14 @@ class Planner:
         clusters: list[Branch],
         scores: PathScores,
         maps: CostMaps,
-        goal_bearing: float,
+        misalign: np.ndarray,
         timings: dict[str, float],
         t: float,
     ) -> tuple[list[Branch], float]:
         """Merge clusters that are one route and fuse each merged group into a branch.
 
-        Laps "merge" and "fuse" into ``timings``; returns the branches and the time of the last lap.
+        A group of one cluster is that cluster's branch (fusing the same members again gives the same
+        path). Laps "merge" and "fuse" into ``timings``; returns the branches and the time of the last lap.
         """
         cfg = self.config
         headings = np.array([b.heading_rad for b in clusters])
@@ -214,7 +223,9 @@ class Planner:
         groups = merge_clusters(headings, cfg.merge_angle_rad, separated)
         t = _lap(timings, "merge", t)
         branches = [
-            fuse_branch(bank, np.concatenate([clusters[i].members for i in g]), scores, maps, cfg, goal_bearing)
+            copy.copy(clusters[g[0]])
+            if len(g) == 1
+            else fuse_branch(bank, np.concatenate([clusters[i].members for i in g]), scores, maps, cfg, misalign)
             for g in groups
         ]
         t = _lap(timings, "fuse", t)

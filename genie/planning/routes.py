@@ -39,15 +39,25 @@ def single_branch(bank: PathBank, idx: int, scores: PathScores, cfg: PlannerConf
     )
 
 
+def goal_misalignments(bank: PathBank, indices: np.ndarray, goal_bearing: float) -> np.ndarray:
+    """(N,) mean angle between travel and the goal bearing along each listed path (equal arc-length
+    segments), as a fraction of π; 0 for paths not listed. Computed once a cycle for every survivor,
+    since every branch ranks its members by it."""
+    out = np.zeros(bank.size)
+    out[indices] = angle_diff(bank.travel_bearings_rad[indices], goal_bearing).mean(axis=1) / np.pi
+    return out
+
+
 def fuse_branch(
-    bank: PathBank, members: np.ndarray, scores: PathScores, maps: CostMaps, cfg: PlannerConfig, goal_bearing: float
+    bank: PathBank, members: np.ndarray, scores: PathScores, maps: CostMaps, cfg: PlannerConfig, misalign: np.ndarray
 ) -> Branch:
-    """Top-K inverse-cost mean of a branch; the best single path when the mean is unsafe or worse."""
+    """Top-K inverse-cost mean of a branch; the best single path when the mean is unsafe or worse.
+
+    ``misalign``: :func:`goal_misalignments` of the bank. Among equally cheap paths, the ones that
+    turn toward the goal early win (open ground).
+    """
     costs = scores.costs
-    # mean angle between travel and the goal bearing along each path (equal arc-length segments):
-    # among equally cheap paths, the ones that turn toward the goal early win (open ground)
-    misalign = angle_diff(bank.travel_bearings_rad[members], goal_bearing).mean(axis=1) / np.pi
-    rank = costs[members] * (1.0 + cfg.branch_goal_weight * misalign)
+    rank = costs[members] * (1.0 + cfg.branch_goal_weight * misalign[members])
     order = members[np.argsort(rank, kind="stable")]
     best = int(order[0])
     # fuse paths that run (nearly) as far as the best one, and only over their common free part
@@ -121,23 +131,24 @@ def separated_pairs(first: list[np.ndarray], second: list[np.ndarray], maps: Cos
     rows, cols = maps.cost.shape
     grid = GridSpec(rows=rows, cols=cols, resolution_m=maps.resolution_m)
 
-    sampled: dict[int, np.ndarray] = {}  # the same path often takes part in several pairs
-
     def cells(paths: list[np.ndarray]) -> np.ndarray:
-        for p in paths:
-            if id(p) not in sampled:
-                sampled[id(p)] = at_fractions(p, GAP_FRACTIONS)
-        pts = np.stack([sampled[id(p)] for p in paths])  # (pairs, F, 2) metres
+        pts = at_fractions(paths, GAP_FRACTIONS)  # (pairs, F, 2) metres
         r, c = grid.xy_to_cell(pts[..., 0], pts[..., 1])
         return np.stack([r, c], axis=-1)
 
     a, b = cells(first), cells(second)
-    n = int(np.ceil(np.abs(a - b).max())) + 2
-    t = np.linspace(0.0, 1.0, n, dtype=np.float32)[None, None, :, None]
-    samples = a[:, :, None, :] * (1 - t) + b[:, :, None, :] * t  # (pairs, F, n, 2)
-    sr = np.clip(np.rint(samples[..., 0]).astype(np.int32), 0, rows - 1)
-    sc = np.clip(np.rint(samples[..., 1]).astype(np.int32), 0, cols - 1)
-    return maps.obstacle[sr, sc].any(axis=(1, 2))
+    a, b = a.reshape(-1, 2), b.reshape(-1, 2)  # one joining segment per (pair, fraction)
+    # each segment gets its own number of samples (one per cell it crosses): a wide pair does not
+    # make every other pair sample as densely
+    n = np.ceil(np.abs(a - b).max(axis=1)).astype(np.int64) + 2
+    seg = np.repeat(np.arange(n.size), n)
+    starts = np.cumsum(n) - n
+    t = ((np.arange(seg.size) - starts[seg]) / (n[seg] - 1))[:, None]
+    samples = a[seg] * (1 - t) + b[seg] * t
+    sr = np.clip(np.rint(samples[:, 0]).astype(np.int32), 0, rows - 1)
+    sc = np.clip(np.rint(samples[:, 1]).astype(np.int32), 0, cols - 1)
+    hit = np.logical_or.reduceat(maps.obstacle[sr, sc], starts)
+    return hit.reshape(len(first), -1).any(axis=1)
 
 
 GAP_FRACTIONS = np.linspace(0.0, 1.0, 7)[1:]
@@ -210,10 +221,14 @@ def split_incoherent(
     return labels
 
 
-def at_fractions(path: np.ndarray, fractions: np.ndarray) -> np.ndarray:
-    """Points at fractions of a path's point index (paths are sampled at equal arc length)."""
-    u = fractions * (path.shape[0] - 1)
-    lo = np.floor(u).astype(int)
-    hi = np.minimum(lo + 1, path.shape[0] - 1)
-    w = (u - lo)[:, None]
-    return path[lo] * (1 - w) + path[hi] * w
+def at_fractions(paths: list[np.ndarray], fractions: np.ndarray) -> np.ndarray:
+    """(len(paths), F, 2): the points at fractions of each path's point index (paths are sampled at
+    equal arc length), every path in one gather."""
+    lens = np.fromiter((len(p) for p in paths), dtype=np.int64, count=len(paths))
+    flat = np.concatenate(paths)
+    starts = np.cumsum(lens) - lens
+    u = fractions[None, :] * (lens[:, None] - 1)
+    lo = np.floor(u).astype(np.int64)
+    hi = np.minimum(lo + 1, lens[:, None] - 1)
+    w = (u - lo)[..., None]
+    return flat[starts[:, None] + lo] * (1 - w) + flat[starts[:, None] + hi] * w

@@ -27,11 +27,12 @@ def score_bank(bank: PathBank, maps: CostMaps, cfg: PlannerConfig) -> PathScores
     so a path that runs free to the window's edge always beats one that stops early.
     """
     n_points = bank.cells.shape[1]
-    blocked = maps.blocked.ravel()[bank.cells]
-    if cfg.start_clearance_m > 0:
-        # the robot already stands on its first centimetres: only where a path goes can block it
-        blocked &= bank.ranges_m >= cfg.start_clearance_m
-    free = np.where(blocked.any(axis=1), blocked.argmax(axis=1), n_points)
+    # the robot already stands on its first centimetres: only where a path goes can block it
+    # (those points gather the extra, never-blocked cell appended at the end)
+    blocked = np.append(maps.blocked.ravel(), False)[bank.cells_beyond(cfg.start_clearance_m)]
+    first = blocked.argmax(axis=1)
+    rows = np.arange(bank.size)
+    free = np.where(blocked[rows, first], first, n_points)
     keep = free >= math.ceil(cfg.min_free_fraction * n_points)
     kept = np.flatnonzero(keep)  # costs only for the paths that survive (few at a junction)
     cum = np.cumsum(maps.footprint_cost.ravel()[bank.cells[kept]], axis=1, dtype=np.float64)
@@ -39,6 +40,5 @@ def score_bank(bank: PathBank, maps: CostMaps, cfg: PlannerConfig) -> PathScores
     costs[kept] = cum[np.arange(kept.size), free[kept] - 1] + (n_points - free[kept]) * math.exp(cfg.cost_alpha)
     end = np.maximum(free - 1, 1)
     start = np.rint(cfg.heading_from_fraction * end).astype(np.int64)
-    rows = np.arange(bank.size)
     d = bank.paths_xy_m[rows, end] - bank.paths_xy_m[rows, np.minimum(start, end - 1)]
     return PathScores(costs=costs, free=free, survivors=kept, exit_headings_rad=bearing_rad(d[:, 0], d[:, 1]))
