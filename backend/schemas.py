@@ -61,6 +61,54 @@ class MissionOut(_Out):
     runs: int = 0
 
 
+class CheckpointIn(BaseModel):
+    """One checkpoint as the map editor sends it; ranges are checked by the mission readers' own rules."""
+
+    model_config = ConfigDict(extra="forbid", strict=True)
+    lat: float
+    lon: float
+    name: str = Field("", max_length=200)
+    radius_m: float | None = None  #: None = the mission's default
+
+
+class MissionEdit(BaseModel):
+    """A mission drawn or edited in the dashboard: what the native YAML format holds (minus checkpoint ids)."""
+
+    model_config = ConfigDict(
+        extra="forbid",
+        strict=True,
+        json_schema_extra={
+            "examples": [
+                {
+                    "name": "Campus loop",
+                    "radius_m": 15,
+                    "rules": "erc",
+                    "checkpoints": [
+                        {"lat": 51.49845403, "lon": -0.17424602, "name": "CP1"},
+                        {"lat": 51.49914597, "lon": -0.17424601, "name": "CP2", "radius_m": 8},
+                    ],
+                }
+            ]
+        },
+    )
+    name: str = Field(max_length=200)
+    description: str = Field("", max_length=2000)
+    radius_m: float = 15.0
+    points: int = Field(1, ge=1, le=10)
+    rules: str = Field("erc", max_length=64)
+    time_limit_s: float | None = None
+    scenario: str | None = Field(None, max_length=64)
+    checkpoints: list[CheckpointIn]
+
+
+class RoverImport(BaseModel):
+    """Which rover's SDK to ask for its checkpoints (``GET /checkpoints-list``), and the new mission's name."""
+
+    model_config = ConfigDict(extra="forbid", strict=True, json_schema_extra={"examples": [{"rover": "sim"}]})
+    rover: str = Field(max_length=32)
+    name: str | None = Field(None, max_length=200)
+
+
 def _score_fields() -> dict[str, Any]:
     """:class:`missions.scoring.ScoreBreakdown`'s fields, so the API's score cannot drift from the scorer's.
     ``timed_out`` and ``rules`` get defaults: scores stored before they existed still load."""

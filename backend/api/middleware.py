@@ -4,13 +4,17 @@ A pure ASGI middleware (no body buffering), in front of every route:
 
 * a declared ``Content-Length`` over the limit is a 413 at once (a chunked body is counted as it arrives by
   the app's ``max_body_size``);
-* a mutating request under ``/api`` without a valid bearer token is a 401 / 403 before a byte of its body
-  is read, so an anonymous client cannot make the server buffer anything;
+* a mutating request under ``/api`` without a valid bearer token is a 401 / 403 before the route runs. A
+  small declared body (at most ``DRAIN_MAX_BYTES``) is read and dropped first: closing a socket with unread
+  bytes in it makes the kernel send a reset, which can destroy the refusal before the client reads it. A
+  larger or chunked body is never read (the connection is closed), so an anonymous client cannot make the
+  server buffer anything;
 * public reads are rate-limited per client address (a token bucket); requests with the token are not.
 """
 
 from __future__ import annotations
 
+import asyncio
 import json
 import time
 from dataclasses import dataclass, field
@@ -20,6 +24,10 @@ from starlette.types import ASGIApp, Receive, Scope, Send
 from backend.api.deps import MISSING_TOKEN, WRONG_TOKEN, token_ok
 
 MUTATING = frozenset({"POST", "PUT", "PATCH", "DELETE"})
+#: a refused request's declared body up to this size is read (and dropped) so its answer is not reset away
+DRAIN_MAX_BYTES = 64 * 1024
+#: how long a refusal waits for that small body; a client that does not send it is answered and closed
+DRAIN_TIMEOUT_S = 2.0
 
 
 @dataclass
@@ -60,10 +68,33 @@ class RequestGuard:
         body = json.dumps({"detail": detail}).encode()
         hdrs = [(b"content-type", b"application/json"), (b"content-length", str(len(body)).encode())]
         hdrs += [(k.encode(), v.encode()) for k, v in extra.items()]
-        if status in (401, 403, 413):  # the body was not read: the connection cannot be reused
+        drained = await self._drain_small_body(headers, receive) if status != 413 else False
+        if status in (401, 403, 413) and not drained:  # the body was not read: the connection cannot be reused
             hdrs.append((b"connection", b"close"))
         await send({"type": "http.response.start", "status": status, "headers": hdrs})
         await send({"type": "http.response.body", "body": body})
+
+    @staticmethod
+    async def _drain_small_body(headers: dict[str, str], receive: Receive) -> bool:
+        """Read and drop a declared body of at most ``DRAIN_MAX_BYTES``; True when all of it arrived in time.
+
+        Chunked or larger bodies are left unread (False): the refusal must not make the server buffer them.
+        """
+        length = headers.get("content-length")
+        if length is None or not length.isdigit() or int(length) > DRAIN_MAX_BYTES:
+            return False
+        if int(length) == 0:
+            return True
+        try:
+            async with asyncio.timeout(DRAIN_TIMEOUT_S):
+                while True:
+                    message = await receive()
+                    if message["type"] != "http.request":  # the client went away
+                        return False
+                    if not message.get("more_body", False):
+                        return True
+        except TimeoutError:
+            return False
 
     def _refusal(self, scope: Scope, headers: dict[str, str]) -> tuple[int, str, dict[str, str]] | None:
         length = headers.get("content-length")

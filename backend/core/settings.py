@@ -50,6 +50,8 @@ class Settings(BaseSettings):
     api_threads: int = Field(4, ge=1, le=64)  #: request handlers running at once in threads (the rest wait)
     worker_priority_boost: int = Field(5, ge=0, le=19)  #: run workers this much nicer than the API (needs root
     #: or CAP_SYS_NICE; without, they keep the default priority)
+    #: a running run whose newest camera frame is older than this raises the page's stale-camera alert
+    alert_stale_camera_s: float = Field(3.0, gt=0, le=600)
 
     @field_validator("cors_origins", mode="before")
     @classmethod

@@ -1,5 +1,6 @@
 """Mission uploads: size limit, format detection, the ``missions`` readers' validation, and the rule that a
 mission file may name only bundled rules and scenarios (a request never chooses a path on this machine).
+Missions drawn in the dashboard go through the same checkpoint checks, and are stored as native YAML.
 """
 
 from __future__ import annotations
@@ -7,9 +8,16 @@ from __future__ import annotations
 import hashlib
 import re
 from pathlib import PurePath
+from typing import TYPE_CHECKING
 
 from backend.models import Mission as MissionRow
 from missions import Mission, MissionCheckpoint, MissionError, detect_format, load_rules, parse_mission
+from missions.readers import MAX_TIME_LIMIT_S
+from missions.readers.common import finish_mission, make_checkpoint
+from missions.writers import export_filename, write_mission
+
+if TYPE_CHECKING:
+    from backend.schemas import MissionEdit
 
 _SAFE_NAME = re.compile(r"^[A-Za-z0-9_.-]{1,64}$")
 
@@ -75,6 +83,48 @@ def parse_upload(filename: str | None, raw: bytes, max_bytes: int) -> tuple[Miss
         raise UploadError(422, f"{name}: could not be read as {PurePath(name).suffix or 'a mission'}: {exc}") from None
     _check_bundled(mission, name)
     return mission, name, fmt
+
+
+def mission_from_edit(body: MissionEdit, source: str = "mission") -> Mission:
+    """The checkpoints and fields the editor sent, checked as the readers check a file (ranges, radii, count)
+    and as an upload is (bundled rules and scenario only). Raises :class:`UploadError` (422) naming the field."""
+    name = body.name.strip()
+    if not name:
+        raise UploadError(422, f"{source} (name): must not be empty")
+    if not 0 < body.radius_m <= 500:
+        raise UploadError(422, f"{source} (radius_m): must be in (0, 500], got {body.radius_m:g}")
+    if body.time_limit_s is not None and not 0 < body.time_limit_s <= MAX_TIME_LIMIT_S:
+        raise UploadError(
+            422, f"{source} (time_limit_s): must be in (0, {MAX_TIME_LIMIT_S:g}] seconds, got {body.time_limit_s:g}"
+        )
+    try:
+        cps = [
+            make_checkpoint(
+                source, i + 1, c.lat, c.lon, fld=f"checkpoints[{i}]", name=c.name.strip(), radius_m=c.radius_m
+            )
+            for i, c in enumerate(body.checkpoints)
+        ]
+        mission = finish_mission(
+            source,
+            "yaml",
+            cps,
+            name=name,
+            description=body.description,
+            radius_m=body.radius_m,
+            points=body.points,
+            rules=body.rules,
+            time_limit_s=body.time_limit_s,
+            scenario=body.scenario or None,
+        )
+    except MissionError as exc:
+        raise UploadError(422, str(exc)) from None
+    _check_bundled(mission, source)
+    return mission
+
+
+def edited_row(mission: Mission) -> MissionRow:
+    """A drawn mission's row: its "original file" is the native YAML the export would give."""
+    return to_row(mission, export_filename(mission.name, "yaml"), "yaml", write_mission(mission, "yaml").encode())
 
 
 def to_row(mission: Mission, filename: str, fmt: str, raw: bytes) -> MissionRow:

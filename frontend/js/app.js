@@ -2,13 +2,15 @@
 // the always-visible emergency stop and the keyboard shortcuts.
 
 import { auth, checkAuth, config, get, loadConfig, onAuthChange, post, setToken, takeTokenFromUrl } from "./api.js";
+import * as alerts from "./alerts.js";
 import * as history from "./pages/history.js";
+import * as editor from "./pages/mission_editor.js";
 import * as missions from "./pages/missions.js";
 import * as run from "./pages/run/index.js";
 import { $, $$, toast, typingTarget } from "./util.js";
 
-const VIEWS = { missions: "#view-missions", run: "#view-run", history: "#view-history" };
-const PAGES = { missions, run, history };
+const VIEWS = { missions: "#view-missions", editor: "#view-editor", run: "#view-run", history: "#view-history" };
+const PAGES = { missions, editor, run, history };
 
 const state = {
   page: null,
@@ -50,6 +52,7 @@ function setBanner(source, text, kind = "error", ms = 0) {
 const appCtx = {
   toast,
   setBanner,
+  refreshAlerts: () => alerts.refresh(),
   setCurrentRun(id, rover, runObj) {
     state.currentRunId = id;
     if (rover) state.currentRover = rover;
@@ -164,9 +167,8 @@ async function pollHealth() {
     pill.className = degraded ? "pill warn" : "pill ok";
     pill.dataset.state = degraded ? "degraded" : "up";
     pill.title = (h.problems || []).join("\n");
-    if (degraded) {
-      setBanner("health", `Degraded — ${(h.problems || []).join("; ")}. Runs go on; their records are written once it clears.`, "error");
-    } else if (state.degraded) {
+    // while degraded the banner (with its sound) is alerts.js's; this one only says when it is over
+    if (!degraded && state.degraded) {
       setBanner("health", "Database writable again.", "ok", 3000);
     }
     state.degraded = degraded;
@@ -268,6 +270,10 @@ function parseRoute() {
   if (a === "runs" && b !== undefined && /^\d+$/.test(b)) return { page: "run", params: { id: Number(b) } };
   if (a === "live" || a === "runs") return { page: "run", params: { latest: true } };
   if (a === "history") return { page: "history", params: b && /^\d+$/.test(b) ? { id: Number(b) } : {} };
+  if (a === "missions" && b === "new") return { page: "editor", params: {} };
+  if (a === "missions" && b && /^\d+$/.test(b) && parts[2] === "edit") {
+    return { page: "editor", params: { id: Number(b) } };
+  }
   if (a === "missions" && b && /^\d+$/.test(b)) return { page: "missions", params: { id: Number(b) } };
   return { page: "missions", params: {} };
 }
@@ -282,7 +288,8 @@ async function route() {
   for (const [name, sel] of Object.entries(VIEWS)) $(sel).hidden = name !== page;
   for (const a of $$(".nav a")) {
     const r = a.dataset.route;
-    a.classList.toggle("active", r === page || (r === "live" && page === "run"));
+    const mine = r === page || (r === "live" && page === "run") || (r === "missions" && page === "editor");
+    a.classList.toggle("active", mine);
   }
   document.body.dataset.page = page;
   try {
@@ -308,7 +315,9 @@ async function start() {
   initTokenPanel();
   initShortcuts();
   $("#estop").addEventListener("click", () => estop());
+  alerts.init({ estop, toast });
   missions.init(appCtx);
+  editor.init(appCtx);
   run.init(appCtx);
   history.init(appCtx);
   window.addEventListener("hashchange", () => {

@@ -3,6 +3,8 @@
 // the route to the checkpoint over the navigator's remembered map (dashed).
 // With a tile URL template ({z}/{x}/{y}) and the frame's WGS84 origin, web-mercator tiles are drawn
 // underneath; without internet they simply fail to load and the map stays as it is.
+// An `edit` handler ({down, move, up, click}, each given the ENU point and the event) lets a page take a
+// press before the map pans it (the mission editor drags checkpoints this way, and adds them on a click).
 
 const R_EARTH = 6378137;
 const COLORS = {
@@ -33,8 +35,9 @@ function fmtMetres(m) {
 }
 
 export class EnuMap {
-  constructor(canvas, { follow = false, onUserMove = null } = {}) {
+  constructor(canvas, { follow = false, onUserMove = null, edit = null } = {}) {
     this.canvas = canvas;
+    this.edit = edit;
     this.ctx = canvas.getContext("2d");
     this.center = [0, 0]; // ENU metres at the canvas centre
     this.scale = 2; // px per metre
@@ -64,19 +67,41 @@ export class EnuMap {
   _bind() {
     const c = this.canvas;
     let drag = null;
+    let grab = false; // the edit handler took this press
+    const at = (ev) => {
+      const rect = c.getBoundingClientRect();
+      return this.toEnu(ev.clientX - rect.left, ev.clientY - rect.top);
+    };
     c.addEventListener("pointerdown", (ev) => {
-      drag = { x: ev.clientX, y: ev.clientY, c: [...this.center] };
       c.setPointerCapture(ev.pointerId);
+      if (this.edit && this.edit.down && this.edit.down(at(ev), ev)) {
+        grab = true;
+        drag = null;
+        return;
+      }
+      drag = { x: ev.clientX, y: ev.clientY, c: [...this.center], moved: false };
     });
     c.addEventListener("pointermove", (ev) => {
+      if (grab) {
+        if (this.edit.move) this.edit.move(at(ev), ev);
+        return;
+      }
       if (!drag) return;
       const dx = ev.clientX - drag.x;
       const dy = ev.clientY - drag.y;
-      if (Math.abs(dx) + Math.abs(dy) > 3) this._userMove();
+      if (Math.abs(dx) + Math.abs(dy) > 3) {
+        drag.moved = true;
+        this._userMove();
+      }
       this.center = [drag.c[0] - dx / this.scale, drag.c[1] + dy / this.scale];
       this.invalidate();
     });
-    const end = () => {
+    const end = (ev) => {
+      if (grab && this.edit.up) this.edit.up(at(ev), ev);
+      else if (drag && !drag.moved && ev.type === "pointerup" && this.edit && this.edit.click) {
+        this.edit.click(at(ev), ev);
+      }
+      grab = false;
       drag = null;
     };
     c.addEventListener("pointerup", end);
@@ -97,6 +122,7 @@ export class EnuMap {
       { passive: false },
     );
     c.addEventListener("dblclick", () => {
+      if (this.edit) return; // two clicks that add checkpoints must not also move the view
       this.userMoved = false;
       this.fit();
     });
@@ -439,6 +465,20 @@ export class EnuMap {
     }
     return drawn > 0;
   }
+}
+
+/** ENU metres around `origin` {lat, lon} -> [lat, lon] (the map's own local approximation, for editing). */
+export function enuToLatLon(origin, e, n) {
+  const lat = origin.lat + (n / R_EARTH) * (180 / Math.PI);
+  const lon = origin.lon + (e / (R_EARTH * Math.cos((origin.lat * Math.PI) / 180))) * (180 / Math.PI);
+  return [lat, lon];
+}
+
+/** [lat, lon] -> ENU metres [e, n] around `origin`: the inverse of enuToLatLon. */
+export function latLonToEnu(origin, lat, lon) {
+  const n = ((lat - origin.lat) * Math.PI * R_EARTH) / 180;
+  const e = ((lon - origin.lon) * Math.PI * R_EARTH * Math.cos((origin.lat * Math.PI) / 180)) / 180;
+  return [e, n];
 }
 
 /** Mission -> map checkpoints, with `reached` from a score's per_checkpoint (or a count) and the target. */

@@ -1,5 +1,8 @@
 """GPX 1.0/1.1 routes, waypoints and tracks, read with expat for line numbers; any DOCTYPE is refused, so no
-entity is ever declared or expanded (the way a few hundred bytes of XML become gigabytes)."""
+entity is ever declared or expanded (the way a few hundred bytes of XML become gigabytes).
+
+A point's acceptance radius may ride in its GPX 1.1 ``<extensions>`` as ``<radius_m>`` (any namespace prefix,
+e.g. ``<genie:radius_m>``, as :mod:`missions.writers.gpx` writes it); GPX itself has no such field."""
 
 from __future__ import annotations
 
@@ -35,11 +38,19 @@ def read_gpx(text: str, source: str = "<gpx>", prefer: str | None = None) -> Mis
         raise MissionError(source, f"too many checkpoints: {len(rows)} <{kind}> (at most {MAX_CHECKPOINTS})")
     points: list[MissionCheckpoint] = []
     last: tuple[float, float] | None = None
-    for line, attrs, name in rows:
+    for line, attrs, name, radius in rows:
         for key in ("lat", "lon"):
             if key not in attrs:
                 raise MissionError(source, f"<{kind}> has no {key} attribute", line, key)
-        cp = make_checkpoint(source, len(points) + 1, attrs["lat"], attrs["lon"], line, name="".join(name).strip())
+        cp = make_checkpoint(
+            source,
+            len(points) + 1,
+            attrs["lat"],
+            attrs["lon"],
+            line,
+            name="".join(name).strip(),
+            radius_m="".join(radius).strip() or None,
+        )
         if kind == "trkpt" and last is not None and _approx_m(last, (cp.latitude, cp.longitude)) < 10.0:
             continue
         if len(points) >= MAX_CHECKPOINTS:
@@ -47,7 +58,7 @@ def read_gpx(text: str, source: str = "<gpx>", prefer: str | None = None) -> Mis
         last = (cp.latitude, cp.longitude)
         points.append(cp)
     if kind == "trkpt" and rows:  # keep the track's end
-        line, attrs, name = rows[-1]
+        line, attrs, name, _radius = rows[-1]
         end_pt = make_checkpoint(source, len(points) + 1, attrs["lat"], attrs["lon"], line, name="".join(name).strip())
         if (end_pt.latitude, end_pt.longitude) != (points[-1].latitude, points[-1].longitude):
             points.append(end_pt)
@@ -55,12 +66,12 @@ def read_gpx(text: str, source: str = "<gpx>", prefer: str | None = None) -> Mis
     return finish_mission(source, "gpx", points, name=title)
 
 
-def _gpx_points(text: str, source: str) -> tuple[dict[str, list[tuple[int, dict, list[str]]]], list[str]]:
-    """Every ``wpt``, ``rtept`` and ``trkpt`` as (line, attributes, name text), by kind, and the name of the
-    file's metadata, route or track: one expat pass, so each point keeps its line for the errors."""
-    found: dict[str, list[tuple[int, dict, list[str]]]] = {"wpt": [], "rtept": [], "trkpt": []}
+def _gpx_points(text: str, source: str) -> tuple[dict[str, list[tuple[int, dict, list[str], list[str]]]], list[str]]:
+    """Every ``wpt``, ``rtept`` and ``trkpt`` as (line, attributes, name text, radius text), by kind, and the
+    name of the file's metadata, route or track: one expat pass, so each point keeps its line for the errors."""
+    found: dict[str, list[tuple[int, dict, list[str], list[str]]]] = {"wpt": [], "rtept": [], "trkpt": []}
     stack: list[str] = []
-    current: list[Any] = []  # [kind, line, attrs, name-chars]
+    current: list[Any] = []  # [kind, line, attrs, name-chars, radius-chars]
     meta_name: list[str] = []
     parser = xml.parsers.expat.ParserCreate()
 
@@ -70,17 +81,19 @@ def _gpx_points(text: str, source: str) -> tuple[dict[str, list[tuple[int, dict,
     def start(tag: str, attrs: dict) -> None:
         t = local(tag)
         if t in found:
-            current[:] = [t, parser.CurrentLineNumber, attrs, []]
+            current[:] = [t, parser.CurrentLineNumber, attrs, [], []]
         stack.append(t)
 
     def end(tag: str) -> None:
         t = stack.pop() if stack else local(tag)
         if t in found and current:
-            found[t].append((current[1], current[2], current[3]))
+            found[t].append((current[1], current[2], current[3], current[4]))
             current.clear()
 
     def chars(data: str) -> None:
-        if stack and stack[-1] == "name":
+        if stack and stack[-1] == "radius_m" and current and stack[-3:-1] == [current[0], "extensions"]:
+            current[4].append(data)
+        elif stack and stack[-1] == "name":
             if current and len(stack) >= 2 and stack[-2] == current[0]:
                 current[3].append(data)
             elif len(stack) >= 2 and stack[-2] in ("metadata", "gpx", "rte", "trk"):

@@ -39,7 +39,8 @@ def read_qgc_plan(text: str, source: str = "<plan>") -> Mission:
 
     Takeoff, land, return-to-launch, loiter and DO_* items are actions, not places the rover must reach: their
     command and params are checked, but they are not checkpoints. ``plannedHomePosition``, ``geoFence`` and
-    ``rallyPoints`` are not on the route and are ignored. Complex items (survey, corridor and structure scans)
+    ``rallyPoints`` are not on the route and are ignored. A waypoint's param 2 (acceptance radius, metres) is
+    the checkpoint's radius when it is set (not 0 or null). Complex items (survey, corridor and structure scans)
     are refused: their waypoints exist only once QGC generates them, and their polygon read as checkpoints
     would be a route nobody planned.
     """
@@ -87,7 +88,9 @@ def read_qgc_plan(text: str, source: str = "<plan>") -> Mission:
             raise too_many_checkpoints(source, fld=fld)
         jump = item.get("doJumpId")
         cid = jump if isinstance(jump, int) and not isinstance(jump, bool) else None
-        points.append(make_checkpoint(source, len(points) + 1, params[4], params[5], fld=fld, id=cid))
+        # MAV_CMD_NAV_WAYPOINT param 2 is the acceptance radius in metres; QGC writes 0 for "unset"
+        accept = params[1] if command == 16 and params[1] else None
+        points.append(make_checkpoint(source, len(points) + 1, params[4], params[5], fld=fld, id=cid, radius_m=accept))
     if not points:
         found = f" (found only: {', '.join(dict.fromkeys(others))})" if others else " (the item list is empty)"
         raise MissionError(

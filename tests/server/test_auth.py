@@ -171,3 +171,29 @@ def test_cors_is_off_unless_configured(fresh_server: LiveServer):
         "/api/missions", headers={"Origin": "http://evil.example", "Access-Control-Request-Method": "POST"}
     )
     assert "access-control-allow-origin" not in r.headers
+
+
+def test_a_refused_small_body_is_read_so_the_refusal_is_not_reset_away(fresh_server: LiveServer):
+    """A 401 sent while the client's small body sits unread makes the close a TCP reset, which can wipe the
+    answer out of the client's buffer: the guard reads (and drops) a small body first, then keeps the
+    connection open for the next request."""
+    import socket
+    import time
+
+    host, port = fresh_server.url.removeprefix("http://").split(":")
+    body = json.dumps({"linear": 0.5, "angular": 0, "pad": "x" * 8000}).encode()
+    head = (
+        f"POST /api/rovers/sim/estop HTTP/1.1\r\nHost: x\r\nContent-Type: application/json\r\n"
+        f"Content-Length: {len(body)}\r\n\r\n"
+    ).encode()
+    with socket.create_connection((host, int(port)), timeout=5) as s:
+        for _ in range(2):  # the same connection twice: the drained request left it reusable
+            s.sendall(head + body)
+            time.sleep(0.3)  # the server has answered (and, before the fix, closed) by now
+            out = b""
+            while b'"detail"' not in out or not out.rstrip().endswith(b"}"):
+                chunk = s.recv(65536)
+                assert chunk, out
+                out += chunk
+            assert out.startswith(b"HTTP/1.1 401") and b"missing bearer token" in out, out[:300]
+            assert b"connection: close" not in out.lower()

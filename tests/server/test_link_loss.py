@@ -84,6 +84,9 @@ def test_link_lost_pauses_stops_on_return_and_resumes(tmp_path, monkeypatch):
             assert time.monotonic() - t_fault < OUTAGE_S - 1.0, "the pause came too late to test the outage"
             st = state()
             assert "link_down" in st["faults"]
+            # the operator's alert: lost link, answered by the e-stop
+            alerts = live.get("/api/alerts").json()["alerts"]
+            assert [(a["kind"], a["run_id"], a["action"]) for a in alerts] == [("link_lost", run_id, "estop")], alerts
             # the rover kept its last command: the stops the server sends do not get through yet
             assert st["command"]["linear"] > 0.05, st["command"]
             r = live.post(f"/api/runs/{run_id}/resume")
@@ -110,6 +113,7 @@ def test_link_lost_pauses_stops_on_return_and_resumes(tmp_path, monkeypatch):
             assert restored["data"]["stop_sent"] is True
             run = live.run(run_id)
             assert (run["status"], run["reason"]) == ("paused", "link_lost")
+            assert live.get("/api/alerts").json()["alerts"] == []  # the rover answers: the alert is over
             time.sleep(1.0)  # paused: the rover stays stopped, nothing drives it
             assert state()["command"]["linear"] == 0.0
 

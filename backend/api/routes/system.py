@@ -5,8 +5,8 @@ from __future__ import annotations
 from fastapi import APIRouter, Request
 
 from backend.api.deps import Read, SettingsDep, Write
-from backend.core.db import sqlite_path
 from backend.schemas import CONTROLS, PERCEPTIONS, STRATEGIES
+from backend.services.alerts import current_alerts, database_problems
 from missions import FORMATS
 
 router = APIRouter(prefix="/api", tags=["system"])
@@ -18,13 +18,7 @@ def health(request: Request) -> dict:
     shows them. Runs go on while the database is degraded; their writes wait and are retried."""
     st = request.app.state
     manager = st.manager
-    problems = []
-    path = sqlite_path(st.settings.db_url)
-    if path is not None and not path.exists():
-        problems.append(f"database: the file {path} is missing (deleted while the server ran); restore it")
-    writer = manager.writer
-    if writer.degraded is not None:
-        problems.append(f"database: writes failing ({writer.degraded}); {writer.backlog} waiting, retried")
+    problems = database_problems(st.settings, manager)
     return {
         "status": "degraded" if problems else "ok",
         "problems": problems,
@@ -32,6 +26,16 @@ def health(request: Request) -> dict:
         "database": st.engine.dialect.name,
         "rovers": len(manager.rovers),
         "active_runs": sorted(manager.active),
+    }
+
+
+@router.get("/alerts", dependencies=[Read])
+def alerts(request: Request, settings: SettingsDep) -> dict:
+    """What the operator must not miss now (``backend.services.alerts``): the page polls this on every page
+    and shows each alert as a banner with its one action. In-memory state only, so polling it is cheap."""
+    return {
+        "alerts": current_alerts(settings, request.app.state.manager),
+        "stale_camera_s": settings.alert_stale_camera_s,
     }
 
 

@@ -59,6 +59,9 @@ class RunSupervisor:
         self.trajectory: list[list[float]] = []
         self.recording_path: Path | None = None
         self.robot_request_pending = False  #: the navigator is waiting for an operator intervention
+        self.robot_request_info: dict = {}  #: where it asked from (AttentionMsg's fields)
+        #: the newest telemetry's frame age and when it arrived (monotonic): the stale-camera alert's inputs
+        self.last_frame_age: tuple[float, float] | None = None
         self.final_override: tuple[str, str] | None = None  #: (status, reason) to end with instead (shutdown)
         self.worker_pid: int | None = None
         self._clock = (0.0, time.monotonic(), False)  #: (elapsed reported, when, running)
@@ -160,6 +163,10 @@ class RunSupervisor:
                 self._cmds = None
 
     def _set_status(self, status: str, reason: str) -> None:
+        if status == "running" and self.state.status != "running":
+            # the camera's age counts from here: a camera that never sends after a start or a resume still
+            # raises the stale-camera alert, and one frame late after a long pause does not
+            self.last_frame_age = (0.0, time.monotonic())
         self.state.status, self.state.reason = status, reason
         if status == "running" and self.started_at is None:
             self.started_at = utcnow()
@@ -266,6 +273,8 @@ class RunSupervisor:
             return msg
         if isinstance(msg, ch.HubMessage):
             hub.publish(self.run_id, msg.msg)
+            if msg.msg.get("type") == "telemetry":
+                self.last_frame_age = (float(msg.msg.get("frame_age_s") or 0.0), time.monotonic())
             live = hub.watchers(self.run_id) > 0
             if live != self._live:
                 self._live = live
@@ -288,6 +297,7 @@ class RunSupervisor:
             self._do(self.state.worker_started())
         elif isinstance(msg, ch.Attention):
             self.robot_request_pending = msg.pending
+            self.robot_request_info = dict(msg.info) if msg.pending else {}
             if msg.pending:
                 hub.publish(self.run_id, AttentionMsg(message="the robot asks for an intervention", **msg.info).dump())
         elif isinstance(msg, ch.LinkLost):

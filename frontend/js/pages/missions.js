@@ -160,6 +160,8 @@ function select(id, scroll = true) {
   const meta = $("#mission-meta");
   const list = clear($("#mission-cps"));
   const file = $("#mission-file");
+  const edit = $("#mission-edit");
+  edit.hidden = !m;
   $("#btn-delete-mission").hidden = !m;
   $("#start-error").textContent = "";
   if (!m) {
@@ -195,6 +197,7 @@ function select(id, scroll = true) {
     );
   });
   file.hidden = false;
+  edit.href = `#/missions/${m.id}/edit`;
   file.href = `/api/missions/${m.id}/file`;
   file.setAttribute("download", m.filename || "");
   const cfg = config();

@@ -129,11 +129,12 @@ function onMessage(st, msg) {
       if (patch.status) merged.active = isActiveStatus(patch.status);
       setRun(st, merged);
       if (patch.link_back) st.app.toast("the rover's link is back: press Resume to continue", "info", 10000);
+      st.app.refreshAlerts(); // a lost link or an answered request: the alerts change with the state
       scheduleRunRefresh(st);
       break;
     }
-    case "attention":
-      st.app.setBanner("attention", `⚠ Run ${st.id}: ${msg.message || "the robot asks for an intervention"}`, "warn", 30000);
+    case "attention": // the banner and the tone are alerts.js's (GET /api/alerts): ask it now
+      st.app.refreshAlerts();
       st.app.toast(msg.message || "the robot asks for an intervention", "error", 10000);
       break;
     case "score": {
