@@ -5,7 +5,9 @@ the classical model and SAM-TP (with a checkpoint) side by side, inside the BEV 
 known; JSON report, Markdown table and a PNG grid of the worst frames.
 missions: the bundled scenario suite in the simulator (faster than real time) for several strategies
 and control modes; a table (checkpoints, score, interventions, collisions, flips, time) as JSON +
-Markdown + PNG."""
+Markdown + PNG. Each run is added to <out>/missions/runs.jsonl as it finishes, and the same command
+again (after Ctrl-C, a crash or a lost node) runs only the runs that are missing. --ray [HEAD:6379]
+spreads the runs over a Ray cluster, one task each (docs/evaluation.md#on-a-ray-cluster)."""
 
 from __future__ import annotations
 
@@ -40,7 +42,25 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     missions.add_argument(
         "--ablation-controls", nargs="*", default=["continuous"], help="control modes for the other strategies"
     )
-    missions.add_argument("--jobs", type=int, default=2, help="runs at once, one process each (default 2)")
+    missions.add_argument(
+        "--jobs", type=int, default=2,
+        help="runs at once, one process each (default 2); with --ray and no address, the local Ray's size",
+    )  # fmt: skip
+    missions.add_argument(
+        "--ray", nargs="?", const="", default=None, metavar="ADDRESS",
+        help="one Ray task per run: on the cluster whose head is ADDRESS (HOST[:6379], or auto; `ray start --head` "
+        "there), or, with no ADDRESS, on a Ray started here with --jobs x --cpus-per-run CPUs",
+    )  # fmt: skip
+    missions.add_argument(
+        "--cpus-per-run", type=int, default=None, metavar="N",
+        help="CPUs a run takes and torch/BLAS threads it may use (Ray: default 1; --jobs above 1: an equal "
+        "share of this machine's cores)",
+    )  # fmt: skip
+    missions.add_argument(
+        "--resume", action=argparse.BooleanOptionalAction, default=True,
+        help="skip the runs <out>/missions/runs.jsonl already holds for the same options and code (default); "
+        "--no-resume empties it and runs everything",
+    )  # fmt: skip
     missions.add_argument(
         "--camera-scale",
         type=float,
@@ -62,10 +82,35 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 
 def _missions(args: argparse.Namespace) -> int:
-    from genie.evaluation.runner import RunOptions
+    from genie.evaluation.ray_runner import RayUnavailable
+
+    try:
+        result = _evaluate(args)
+    except RayUnavailable as exc:
+        print(f"genie eval missions: {exc}")
+        return 1
+    except KeyboardInterrupt:
+        log = args.out / "missions" / "runs.jsonl"
+        print(f"\ngenie eval missions: interrupted; the finished runs are in {log}, and the same command runs the rest")
+        return 130
+    for path in result.get("files", {}).values():
+        print(f"wrote {path}")
+    if result.get("errors"):
+        n = len(result["errors"])
+        print(
+            f"genie eval missions: {n} run(s) failed; their errors are in {result['files']['runs']} and "
+            "missions.md, and the same command runs them again"
+        )
+        return 1
+    return 0
+
+
+def _evaluate(args: argparse.Namespace) -> dict:
+    """The suite the arguments ask for (genie.evaluation.suite.evaluate_missions)."""
+    from genie.evaluation.options import RunOptions
     from genie.evaluation.suite import evaluate_missions
 
-    result = evaluate_missions(
+    return evaluate_missions(
         scenarios=args.scenarios,
         seeds=args.seeds or (None,),
         strategies=args.strategies,
@@ -77,10 +122,11 @@ def _missions(args: argparse.Namespace) -> int:
         jobs=args.jobs,
         base=RunOptions(camera_scale=args.camera_scale, samtp_checkpoint=args.checkpoint),
         latencies=args.perception_latency,
+        resume=args.resume,
+        ray=args.ray is not None,
+        ray_address=args.ray or None,
+        cpus_per_run=args.cpus_per_run,
     )
-    for path in result.get("files", {}).values():
-        print(f"wrote {path}")
-    return 0
 
 
 def _perception_models(args: argparse.Namespace) -> dict:

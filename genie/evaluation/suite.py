@@ -7,6 +7,10 @@ per configuration: checkpoints, score, normalized score, interventions, collisio
 bound and is reported in its own rows, never mixed into the real perception's. A perception run at an
 imposed latency (``latencies``: a cycle delivers that many simulated seconds after it started, as a slower
 model would) has rows of its own, named ``<perception>@<latency>s``, e.g. ``classical@1.5s``.
+
+The runs go through :func:`genie.evaluation.sweep.sweep`: each finished run is appended to ``runs.jsonl``
+at once, a sweep into the same folder resumes from it, and the three files are built from it at the end,
+whether the runs ran here, in worker processes or on a Ray cluster.
 """
 
 from __future__ import annotations
@@ -16,15 +20,14 @@ import time
 from collections.abc import Iterable
 from dataclasses import replace
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
-from genie.evaluation.runner import RunOptions, run_mission
+from genie.evaluation.options import RunOptions
+from genie.evaluation.results_log import RESULTS_FILE, ResultsLog, run_key
+from genie.evaluation.sweep import Run, local_backend, sweep
 from missions import Mission, MissionCheckpoint
-
-if TYPE_CHECKING:
-    from tqdm import tqdm
 
 
 def mission_from_scenario(name_or_path: str, seed: int | None = None) -> Mission:
@@ -42,35 +45,6 @@ def mission_from_scenario(name_or_path: str, seed: int | None = None) -> Mission
         cps.append(MissionCheckpoint(i + 1, float(lat), float(lon), name=f"CP{i + 1}"))
     radius = sc.mission.radius_m if sc.mission else 15.0
     return Mission(sc.name, cps, sc.description, radius, sc.points, scenario=name_or_path, source=name_or_path)
-
-
-def _row(record: dict, config: dict) -> dict:
-    res, score, truth = record["result"], record["score"], record.get("sim_truth") or {}
-    return {
-        **config,
-        "status": res["status"],
-        "checkpoints": f"{res['checkpoints_reached']}/{res['checkpoints_total']}",
-        "checkpoints_reached": res["checkpoints_reached"],
-        "checkpoints_total": res["checkpoints_total"],
-        "score": score["score"],
-        "max_score": score["max_score"],
-        "normalized": score["normalized"],
-        "interventions": score["interventions"],
-        "interventions_requested": res["interventions_requested"],
-        "collisions": truth.get("collisions"),
-        "flipped": bool(truth.get("flipped", res["flipped"])),
-        "time_s": round(res["elapsed_s"], 1),
-        "distance_m": round(res["distance_m"], 1),
-        "guard_stops": res["guard_stops"],
-        "recoveries": res["recoveries"],
-        "plans": res["plans"],
-        "wall_s": record["wall_s"],
-    }
-
-
-def _cell(mission: Mission, opts: RunOptions, config: dict) -> dict:
-    """One cell of the suite (a top-level function, so a worker process can run it)."""
-    return _row(run_mission(mission, opts), config)
 
 
 def summarize(rows: list[dict]) -> list[dict]:
@@ -101,7 +75,7 @@ def summarize(rows: list[dict]) -> list[dict]:
     return sorted(out, key=lambda s: (s["perception"].startswith("ground-truth"), -s["normalized"]))
 
 
-def markdown(summary: list[dict], rows: list[dict]) -> str:
+def markdown(summary: list[dict], rows: list[dict], errors: list[dict] | None = None) -> str:
     cols = ["perception", "strategy", "control", "runs", "checkpoints", "score", "max_score", "normalized",
             "interventions", "collisions", "flips", "time_s", "completed"]  # fmt: skip
     lines = ["# Mission suite", "", "Ground-truth perception is the simulator's label mask (perfect perception).", ""]
@@ -112,7 +86,17 @@ def markdown(summary: list[dict], rows: list[dict]) -> str:
              "collisions", "flipped", "time_s", "recoveries", "wall_s"]  # fmt: skip
     lines += ["| " + " | ".join(rcols) + " |", "|" + "---|" * len(rcols)]
     lines += ["| " + " | ".join(str(r[c]) for c in rcols) + " |" for r in rows]
+    if errors:
+        ecols = ["scenario", "seed", "perception", "strategy", "control", "error"]
+        lines += ["", "## Failed runs", "", "Not in the tables above; a sweep into this folder runs them again.", ""]
+        lines += ["| " + " | ".join(ecols) + " |", "|" + "---|" * len(ecols)]
+        lines += ["| " + " | ".join(_cell_text(e[c]) for c in ecols) + " |" for e in errors]
     return "\n".join(lines) + "\n"
+
+
+def _cell_text(value: Any) -> str:
+    """A value as one Markdown table cell (an error message may hold pipes and line breaks)."""
+    return str(value).replace("|", "/").replace("\n", " ")
 
 
 def plot(rows: list[dict], path: Path) -> None:
@@ -155,28 +139,42 @@ def evaluate_missions(
     ablation_controls: Iterable[str] | None = None,
     jobs: int = 1,
     latencies: Iterable[float] = (0.0,),
+    resume: bool = True,
+    ray: bool = False,
+    ray_address: str | None = None,
+    cpus_per_run: int | None = None,
 ) -> dict[str, Any]:
-    """Run the suite; returns ``{"rows", "summary", "files"}`` and writes JSON, Markdown and PNG.
+    """Run the suite; returns ``{"rows", "summary", "wall_s", "files"}`` (and ``"errors"`` when runs
+    failed) and writes JSON, Markdown and PNG.
 
     ``ablation_controls``: the control modes for the strategies other than fusion (None = ``controls``),
     so the ablations need not be run in every mode. ``jobs`` > 1 runs that many cells at once, each in
     its own process (each with its own simulator); rows keep the cells' order. Every perception runs at each
-    of ``latencies`` (simulated seconds a cycle takes to deliver, lock-step; 0 = as fast as it computes)."""
+    of ``latencies`` (simulated seconds a cycle takes to deliver, lock-step; 0 = as fast as it computes).
+
+    Each run's entry goes to ``runs.jsonl`` in ``out_dir`` as it finishes (:mod:`genie.evaluation.results_log`);
+    with ``resume`` the runs already there are not run again. ``ray`` runs one Ray task per run, on the
+    cluster at ``ray_address`` or on a local Ray of ``jobs`` × ``cpus_per_run`` CPUs
+    (:mod:`genie.evaluation.ray_runner`). ``cpus_per_run`` pins each worker's threads (Ray: default 1;
+    worker processes: default an equal share of the cores). A run that raises is reported under
+    ``"errors"`` and left out of the rows; the next sweep retries it."""
+    if ray:
+        from genie.evaluation.ray_runner import preflight, ray_backend
+
+        preflight(ray_address)  # before the worlds are built: a wrong address fails in seconds
     out = Path(out_dir)
     out.mkdir(parents=True, exist_ok=True)
     variants = [(p, float(s)) for s in (list(latencies) or [0.0]) for p in perceptions]
     cells = _plan_cells(scenarios, seeds, strategies, controls, variants, missions, ablation_controls)
-    bar = None
-    if progress:
-        from tqdm import tqdm
-
-        bar = tqdm(total=len(cells), desc="missions", unit="run")
     t0 = time.perf_counter()
-    work = [_work_item(cell, base, time_limit_s, out, record_runs) for cell in cells]
-    rows = _run_cells(work, jobs, bar)
-    if bar is not None:
-        bar.close()
-    return _write_results(rows, out, t0)
+    runs = [_work_item(cell, base, time_limit_s, out, record_runs) for cell in cells]
+    if ray:
+        backend = ray_backend(ray_address, jobs * (cpus_per_run or 1), cpus_per_run or 1)
+    else:
+        backend = local_backend(jobs, cpus_per_run)
+    entries = sweep(runs, ResultsLog(out / RESULTS_FILE), backend, progress=progress, resume=resume)
+    rows, errors = _collect(runs, entries)
+    return _write_results(rows, errors, out, t0)
 
 
 def _plan_cells(
@@ -227,8 +225,8 @@ def _work_item(
     time_limit_s: float | None,
     out: Path,
     record_runs: bool,
-) -> tuple[Mission, RunOptions, dict]:
-    """A cell's run options and the configuration columns of its row."""
+) -> Run:
+    """A cell's run: its options, the configuration columns of its row and its key in the results file."""
     m, seed, (model, latency), strat, ctrl = cell
     perc = perception_label(model, latency)
     opts = replace(
@@ -245,44 +243,35 @@ def _work_item(
         "scenario": m.name, "seed": seed, "perception": perc, "perception_latency_s": latency, "strategy": strat,
         "control": ctrl,
     }  # fmt: skip
-    return m, opts, config
+    return Run(run_key(m, opts, config), m, opts, config)
 
 
-def _run_cells(work: list[tuple[Mission, RunOptions, dict]], jobs: int, bar: tqdm | None) -> list[dict]:
-    """Run every cell, here or in ``jobs`` worker processes; rows come back in ``work``'s order."""
-    slots: list[dict | None] = [None] * len(work)
-
-    def done(k: int, row: dict) -> None:
-        slots[k] = row
-        if bar is not None:
-            c = work[k][2]
-            bar.set_postfix_str(f"{c['scenario']} {c['strategy']} {c['control']}: {row['normalized']:.2f}")
-            bar.update(1)
-
-    if jobs <= 1:
-        for k, (m, opts, config) in enumerate(work):
-            done(k, _cell(m, opts, config))
-    else:
-        import multiprocessing as mp
-        from concurrent.futures import ProcessPoolExecutor, as_completed
-
-        with ProcessPoolExecutor(max_workers=jobs, mp_context=mp.get_context("spawn")) as pool:
-            futures = {pool.submit(_cell, m, opts, config): k for k, (m, opts, config) in enumerate(work)}
-            for f in as_completed(futures):
-                done(futures[f], f.result())
-    return [r for r in slots if r is not None]
+def _collect(runs: list[Run], entries: dict[str, dict[str, Any]]) -> tuple[list[dict], list[dict]]:
+    """The rows of the runs that ended, in the cells' order, and the cells whose run raised (with why)."""
+    rows: list[dict] = []
+    errors: list[dict] = []
+    for run in runs:
+        entry = entries.get(run.key, {})
+        if "row" in entry:
+            rows.append(entry["row"])
+        else:
+            errors.append({**run.config, "error": entry.get("error", "did not run")})
+    return rows, errors
 
 
-def _write_results(rows: list[dict], out: Path, t0: float) -> dict[str, Any]:
+def _write_results(rows: list[dict], errors: list[dict], out: Path, t0: float) -> dict[str, Any]:
     """Summarise and write missions.json, missions.md and missions.png; returns what the JSON holds."""
     summary = summarize(rows)
     files = {
         "json": str(out / "missions.json"),
         "markdown": str(out / "missions.md"),
         "plot": str(out / "missions.png"),
+        "runs": str(out / RESULTS_FILE),
     }
     payload = {"rows": rows, "summary": summary, "wall_s": round(time.perf_counter() - t0, 1), "files": files}
+    if errors:
+        payload["errors"] = errors
     Path(files["json"]).write_text(json.dumps(payload, indent=1))
-    Path(files["markdown"]).write_text(markdown(summary, rows))
+    Path(files["markdown"]).write_text(markdown(summary, rows, errors))
     plot(rows, Path(files["plot"]))
     return payload
