@@ -1,8 +1,12 @@
-"""Planner benchmark: our planner against the loop-based reference of the authors' planner.
+"""Planner benchmark: our planner against the authors' planner on the same maps, in the same run.
 
-Both plan the same synthetic junction maps in the same run (interleaved per map); we report
-time per plan (median, p90, stage split), the paired speed-up, bank build time, and the
-path-selection accuracy of every strategy and of the reference.
+Every map is planned in turn by each planner (interleaved, so machine load hits all alike): ours with the
+default bank on the authors' 240 × 240 grid and on the navigator's 120 × 120 grid, ours cut to the
+authors' 277 paths, our loop-based re-implementation of the authors' method (the in-test baseline),
+and — given ``authors_code``, a checkout of their repository — their own ``plan_on_bev`` with its bank
+sampled once and passed in (their fastest call) and, on a few maps, as they call it by default (the
+bank sampled every call). Reported: time per plan (median, p90, stage split), paired speed-ups (the
+median of per-map ratios), bank build time and the path-selection accuracy of every planner.
 """
 
 from __future__ import annotations
@@ -24,11 +28,10 @@ AUTHORS_BANK_SIZE = 277
 
 
 def scene_correct(scene: SyntheticScene, status: str, path_xy_m) -> bool:
-    if scene.kind == "dead_end":
-        return status == "no_path"
-    if scene.correct_arm is None:
-        return status == "ok"
-    return status == "ok" and scene.path_is_correct(path_xy_m)
+    """The evaluation's verdict (:func:`genie.planning.evaluate.judge`)."""
+    from genie.planning.evaluate import judge
+
+    return judge(scene, status, path_xy_m)
 
 
 def authors_size_planner(grid: GridSpec) -> Planner:
@@ -75,25 +78,54 @@ def save_examples(scenes: list[SyntheticScene], out_dir, n: int = 8) -> list[str
     return files
 
 
-def run(n_maps: int = 60, repeats: int = 5, seed: int = 2026, progress=print) -> dict:
+def navigator_grid_scenes(scenes: list[SyntheticScene]) -> list[SyntheticScene]:
+    """The same maps resampled to the navigator's 120 × 120 grid at 6.7 cm (nearest cell; NaN kept)."""
+    from dataclasses import replace
+
+    nav = GridSpec(120, 120, 8.0 / 120)
+    out = []
+    for s in scenes:
+        r = (np.arange(nav.rows) * s.grid.rows / nav.rows).astype(int)
+        c = (np.arange(nav.cols) * s.grid.cols / nav.cols).astype(int)
+        out.append(replace(s, traversability=s.traversability[np.ix_(r, c)].copy(), resolution_m=nav.resolution_m,
+                           arm_labels=s.arm_labels[np.ix_(r, c)].copy()))  # fmt: skip
+    return out
+
+
+def run(
+    n_maps: int = 60, repeats: int = 5, seed: int = 2026, progress=print, authors_code: str | Path | None = None
+) -> dict:
     scenes = benchmark_scenes(n_maps, seed)
+    nav_scenes = navigator_grid_scenes(scenes)
     grid = scenes[0].grid
     ours = Planner()
     small = authors_size_planner(grid)
     ref_bank = build_reference_bank(grid.rows, grid.cols)
     reference = ReferencePlanner(bank=ref_bank)
+    authors = None
+    if authors_code is not None:
+        from genie.bench.authors import AuthorsPlanner, load_authors_code
 
-    t_ours, t_small, t_ref, ratios = [], [], [], []
+        authors = AuthorsPlanner(load_authors_code(authors_code), clustering=True)
+        authors.bank()  # sampled once, outside the timings (as ours is built once)
+
+    t_ours, t_nav, t_small, t_ref, t_auth, ratios, auth_ratios = [], [], [], [], [], [], []
     stages: dict[str, list[float]] = {}
-    for i, s in enumerate(scenes):
+    for i, (s, sn) in enumerate(zip(scenes, nav_scenes, strict=True)):
         args = (s.traversability, s.goal_xy_m, s.resolution_m)
         o = time_ms(lambda a=args: ours.plan(*a), repeats)
+        n = time_ms(lambda a=(sn.traversability, sn.goal_xy_m, sn.resolution_m): ours.plan(*a), repeats)
         m = time_ms(lambda a=args: small.plan(*a), repeats)
         r = time_ms(lambda a=args: reference.plan(*a), max(1, repeats // 2), warmup=1)
         t_ours += o
+        t_nav += n
         t_small += m
         t_ref += r
         ratios.append(float(np.median(r) / np.median(o)))
+        if authors is not None:
+            a = time_ms(lambda a=args: authors.plan(*a), max(1, repeats // 2), warmup=1)
+            t_auth += a
+            auth_ratios.append(float(np.median(a) / np.median(o)))
         for k, v in ours.plan(*args).timings_ms.items():
             stages.setdefault(k, []).append(v)
         if progress and (i + 1) % max(1, len(scenes) // 6) == 0:
@@ -101,6 +133,8 @@ def run(n_maps: int = 60, repeats: int = 5, seed: int = 2026, progress=print) ->
 
     planners = {strategy: Planner(PlannerConfig(strategy=strategy)) for strategy in STRATEGIES}
     planners["reference_authors"] = reference
+    if authors is not None:
+        planners["authors_code"] = authors
     kinds = sorted({s.kind for s in scenes})
     accuracy, by_kind = {}, {}
     for name, p in planners.items():
@@ -122,18 +156,33 @@ def run(n_maps: int = 60, repeats: int = 5, seed: int = 2026, progress=print) ->
         build_bank(grid, PlannerConfig(), Path(cache))  # writes the cache file
         cached = time_ms(lambda: build_bank(grid, PlannerConfig(), Path(cache)), repeats=5, warmup=1)
 
+    plan_ms = {
+        "ours_default_bank": summary(t_ours),
+        "ours_navigator_grid_120": summary(t_nav),
+        f"ours_{AUTHORS_BANK_SIZE}_paths": summary(t_small),
+        "reference_authors": summary(t_ref),
+    }
+    authors_figures: dict = {}
+    if authors is not None:
+        plan_ms["authors_code_bank_passed_in"] = summary(t_auth)
+        default_call = AuthorsPlanner(authors._mod, clustering=True, bank_per_call=True)
+        few = scenes[:2]
+        t_default = [default_call.plan(s.traversability, s.goal_xy_m, s.resolution_m).timings_ms["total"] for s in few]
+        plan_ms["authors_code_default_call"] = summary(t_default)
+        authors_figures = {
+            "speedup_vs_authors_code_median_paired": float(np.median(auth_ratios)),
+            "speedup_vs_authors_code_default_call": float(np.median(t_default) / np.median(t_ours)),
+            "authors_code": str(authors_code),
+        }
     return {
+        **authors_figures,
         "maps": {
             "n": len(scenes),
             "seed": seed,
             "kinds": {k: sum(s.kind == k for s in scenes) for k in {s.kind for s in scenes}},
         },
         "bank_paths": {"ours": ours.bank_for(grid).size, "reference": len(ref_bank)},
-        "plan_ms": {
-            "ours_default_bank": summary(t_ours),
-            f"ours_{AUTHORS_BANK_SIZE}_paths": summary(t_small),
-            "reference_authors": summary(t_ref),
-        },
+        "plan_ms": plan_ms,
         "speedup_median_paired": float(np.median(ratios)),
         "speedup_277_vs_reference": float(np.median(t_ref) / np.median(t_small)),
         "stage_median_ms": {k: float(np.median(v)) for k, v in stages.items()},

@@ -35,6 +35,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--maps", type=int, default=60, help="planner: number of synthetic maps")
     parser.add_argument("--repeats", type=int, default=5, help="timed runs per map / frame batch")
     parser.add_argument("--seed", type=int, default=2026, help="planner: map seed")
+    parser.add_argument(
+        "--authors-code", type=Path, default=None, metavar="DIR",
+        help="planner: a checkout of github.com/jiaming-ai/GENIE-SAMTP, to time the authors' own planner beside ours",
+    )  # fmt: skip
     parser.add_argument("--checkpoint", default=None, help="perception: SAM-TP file (default $GENIE_SAMTP_CHECKPOINT)")
     parser.add_argument("--compile", action="store_true", help="perception: also time torch.compile (slow to build)")
 
@@ -44,7 +48,7 @@ def _planner(args: argparse.Namespace) -> dict:
     from genie.bench.stats import table
 
     print(f"planner: {args.maps} maps (junctions + dead ends), {args.repeats} runs each (reference: fewer)")
-    r = planner.run(n_maps=args.maps, repeats=args.repeats, seed=args.seed)
+    r = planner.run(n_maps=args.maps, repeats=args.repeats, seed=args.seed, authors_code=args.authors_code)
     r["example_pictures"] = planner.save_examples(planner.benchmark_scenes(args.maps, args.seed), args.out)
     rows = [(k, f"{v['median_ms']:.2f}", f"{v['p90_ms']:.2f}") for k, v in r["plan_ms"].items()]
     print(table(rows, ("plan time", "median ms", "p90 ms")))
@@ -52,6 +56,12 @@ def _planner(args: argparse.Namespace) -> dict:
         f"speed-up (median of per-map ratios, default bank): {r['speedup_median_paired']:.1f}x; "
         f"at the authors' bank size: {r['speedup_277_vs_reference']:.1f}x"
     )
+    if "speedup_vs_authors_code_median_paired" in r:
+        print(
+            f"speed-up against the authors' own code (same maps, same run): "
+            f"{r['speedup_vs_authors_code_median_paired']:.1f}x with their bank passed in, "
+            f"{r['speedup_vs_authors_code_default_call']:.0f}x against their default call (bank sampled every call)"
+        )
     print("stages (median ms): " + ", ".join(f"{k} {v:.2f}" for k, v in r["stage_median_ms"].items()))
     print(
         f"bank build: ours {r['bank_build_ms']['ours']['median_ms']:.1f} ms ({r['bank_paths']['ours']} paths; "

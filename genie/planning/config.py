@@ -52,11 +52,15 @@ class PlannerConfig:
     cost_alpha: float = 1.0  #: point cost = mean over the footprint of exp(alpha · cost)
 
     # --- footprint and rejection -------------------------------------------------------------------
-    footprint_m: float = 0.6  #: square footprint side (18 cells at the default 1/30 m grid)
-    #: when no candidate survives the full footprint, the bank is scored again with this narrower one
-    #: (the robot's width plus a margin): a 1 m gap between a puddle and the end of a path passes the
-    #: robot but not a 0.6 m square allowed 5 % blocked cells. 0 = off.
-    narrow_footprint_m: float = 0.45
+    footprint_m: float = 0.6  #: square footprint side of the path cost (18 cells at the default 1/30 m grid)
+    #: square footprint side of the rejection test: the robot's width (0.375 m, the widest profile) plus a
+    #: margin. The cost's wider footprint still keeps paths off edges where there is room; rejecting with
+    #: it as well closed 0.7–1.0 m arms and the gap beside an obstacle to a 0.375 m robot. 0 = footprint_m.
+    reject_footprint_m: float = 0.45
+    #: when no candidate survives the rejection footprint, the bank is scored again with this narrower
+    #: one (the robot's width, nearly no margin) for both cost and rejection: a last try at a gap the
+    #: robot itself fits through, which the collision guard still watches. 0 = off.
+    narrow_footprint_m: float = 0.38
     obstacle_cost: float = 0.5  #: a cell with cost >= this counts as blocked
     max_blocked_fraction: float = 0.05  #: reject a path when a footprint has >= this share blocked
     #: every point of every path is checked; a path is cut at its first blocked point and kept only
@@ -97,6 +101,11 @@ class PlannerConfig:
     #: angular selection: a branch whose every path is stopped by something across the way (a visible
     #: dead end, see genie.planning.routes.leads_on) is chosen only when every branch is
     avoid_dead_ends: bool = True
+    #: when every branch visibly dead-ends and the goal is not inside the window, the plan is "no_path"
+    #: (a dead end recognised as far as the map shows it, not only once it is nearer than the paths'
+    #: min_free_fraction); the navigator then creeps along the free part and recovers, rather than
+    #: driving into it at speed. The branches stay in the plan, marked, for display.
+    dead_end_is_no_path: bool = True
 
     # --- goal relation ------------------------------------------------------------------------------
     #: a goal more than this off the forward axis is "beside/behind": the plan says turn in place
@@ -118,6 +127,10 @@ class PlannerConfig:
                 raise ValueError(f"PlannerConfig.{name} must be > 0, got {getattr(self, name)!r}")
         if self.path_points < 3:
             raise ValueError(f"PlannerConfig.path_points must be >= 3, got {self.path_points}")
+        if self.reject_footprint_m < 0:
+            raise ValueError(
+                f"PlannerConfig.reject_footprint_m must be >= 0 (0 = footprint_m), got {self.reject_footprint_m}"
+            )
         if self.narrow_footprint_m < 0:
             raise ValueError(f"PlannerConfig.narrow_footprint_m must be >= 0 (0 = off), got {self.narrow_footprint_m}")
         if not 0.0 <= self.unknown_cost <= 1.0:
@@ -153,6 +166,11 @@ class PlannerConfig:
         "turn_radius_m",
         "bank_seed",
     )
+
+    @property
+    def rejection_footprint_m(self) -> float:
+        """The footprint side the rejection test uses."""
+        return self.reject_footprint_m if self.reject_footprint_m > 0 else self.footprint_m
 
     def bank_key(self) -> str:
         """Stable hash of the fields that shape the path bank and of the generator's version (for the

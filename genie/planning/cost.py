@@ -19,10 +19,10 @@ class CostMaps:
     cost: np.ndarray  #: (H, W) float32 cost in [0, 1] after unknown filling and smoothing
     observed: np.ndarray  #: (H, W) bool, cells with a traversability value
     footprint_cost: np.ndarray  #: (H, W) float32 mean of exp(alpha·cost) over the footprint at each cell
-    blocked_fraction: np.ndarray  #: (H, W) float32 share of footprint cells with cost >= obstacle_cost
-    obstacle: np.ndarray  #: (H, W) bool, cells with cost >= obstacle_cost
-    blocked: np.ndarray  #: (H, W) bool, a footprint centred here has too many blocked cells
-    footprint_cells: int  #: side of the square footprint in cells (odd)
+    blocked_fraction: np.ndarray  #: (H, W) float32 share of obstacle cells in the rejection footprint
+    obstacle: np.ndarray  #: (H, W) bool, cells with cost >= obstacle_cost (before smoothing, by default)
+    blocked: np.ndarray  #: (H, W) bool, a rejection footprint centred here has too many obstacle cells
+    footprint_cells: int  #: side of the square cost footprint in cells (odd)
     resolution_m: float
 
 
@@ -64,23 +64,30 @@ def build_cost_maps(traversability: np.ndarray, resolution_m: float, config: Pla
     if k and k > 1:
         k = k if k % 2 == 1 else k + 1
         cost = cv2.GaussianBlur(cost, (k, k), 0, borderType=cv2.BORDER_REPLICATE)
+    # the test reads the smoothed cost: on the raw cost (even keeping only blobs of 2 × 2 cells or more)
+    # the isolated wrong pixels and the thin curb lines of a real segmentation closed most real maps
+    obstacle = cost >= config.obstacle_cost
     f = footprint_cells(config.footprint_m, resolution_m)
-    pad = f // 2
+    fr = footprint_cells(config.rejection_footprint_m, resolution_m)
+    pad = max(f, fr) // 2
     # outside the window (e.g. behind the robot) nothing is known: pad with the prior
     padded = cv2.copyMakeBorder(cost, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=config.unknown_cost)
     exp_cost = cv2.exp(padded * np.float32(config.cost_alpha))
-    blocked = (padded >= config.obstacle_cost).astype(np.float32)
-    box = (f, f)
-    fp_cost = cv2.boxFilter(exp_cost, -1, box, normalize=True, borderType=cv2.BORDER_REPLICATE)
-    fp_blocked = cv2.boxFilter(blocked, -1, box, normalize=True, borderType=cv2.BORDER_REPLICATE)
+    prior_blocked = float(config.unknown_cost >= config.obstacle_cost)
+    blocked = cv2.copyMakeBorder(
+        obstacle.astype(np.float32), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=prior_blocked
+    )
+    fp_cost = cv2.boxFilter(exp_cost, -1, (f, f), normalize=True, borderType=cv2.BORDER_REPLICATE)
+    fp_blocked = cv2.boxFilter(blocked, -1, (fr, fr), normalize=True, borderType=cv2.BORDER_REPLICATE)
     crop = (slice(pad, pad + cost.shape[0]), slice(pad, pad + cost.shape[1]))
+    blocked_fraction = np.ascontiguousarray(fp_blocked[crop])
     return CostMaps(
         cost=cost,
         observed=observed,
         footprint_cost=np.ascontiguousarray(fp_cost[crop]),
-        blocked_fraction=np.ascontiguousarray(fp_blocked[crop]),
-        blocked=np.ascontiguousarray(fp_blocked[crop]) >= config.max_blocked_fraction,
-        obstacle=cost >= config.obstacle_cost,
+        blocked_fraction=blocked_fraction,
+        blocked=blocked_fraction >= config.max_blocked_fraction,
+        obstacle=obstacle,
         footprint_cells=f,
         resolution_m=float(resolution_m),
     )

@@ -103,18 +103,21 @@ class Planner:
             chosen = self._select(branches, bank, scores, maps, goal, goal_inside)
         timings["select"] = (time.perf_counter() - t) * 1e3
         timings["total"] = (time.perf_counter() - t0) * 1e3
+        status, reason = "ok", f"{len(branches)} branch(es) from {n_clusters} cluster(s)"
+        if cfg.dead_end_is_no_path and not goal_inside and branches and all(b.dead_end for b in branches):
+            far = max(float(np.hypot(*b.path_xy_m[-1])) for b in branches)
+            status, reason = "no_path", f"dead end: every branch is closed, the farthest {far:.1f} m ahead"
         return Plan(
-            status="ok",
-            reason=f"{len(branches)} branch(es) from {n_clusters} cluster(s)"
-            + (" (narrow footprint)" if narrow else ""),
-            path_xy_m=branches[chosen].path_xy_m.copy(),
+            status=status,
+            reason=reason + (" (narrow footprint)" if narrow else ""),
+            path_xy_m=branches[chosen].path_xy_m.copy() if status == "ok" else None,
             path_costs=scores.costs,
             free_points=scores.free,
             survivors=survivors,
             cluster_labels=labels,
             clusters=clusters,
             branches=branches,
-            chosen_branch=chosen,
+            chosen_branch=chosen if status == "ok" else None,
             timings_ms=timings,
             **base,
         )
@@ -122,14 +125,14 @@ class Planner:
     def _score(self, bank: PathBank, trav: np.ndarray, res: float, maps: CostMaps) -> tuple[CostMaps, PathScores, bool]:
         """Reject and cost every bank path; returns (maps, scores, narrow).
 
-        When nothing passes the full footprint, the bank is scored again with ``narrow_footprint_m`` (the
+        When nothing passes the rejection footprint, the bank is scored again with ``narrow_footprint_m`` (the
         robot's width plus a margin) to ask whether the robot itself would fit through; those maps and
         scores are used only if some path survives them, and ``narrow`` says so.
         """
         cfg = self.config
         scores = score_bank(bank, maps, cfg)
-        if scores.survivors.size == 0 and 0 < cfg.narrow_footprint_m < cfg.footprint_m:
-            narrow_cfg = dataclasses.replace(cfg, footprint_m=cfg.narrow_footprint_m)
+        if scores.survivors.size == 0 and 0 < cfg.narrow_footprint_m < cfg.rejection_footprint_m:
+            narrow_cfg = dataclasses.replace(cfg, footprint_m=cfg.narrow_footprint_m, reject_footprint_m=0.0)
             narrow_maps = build_cost_maps(trav, res, narrow_cfg)
             narrow_scores = score_bank(bank, narrow_maps, narrow_cfg)
             if narrow_scores.survivors.size:

@@ -14,7 +14,7 @@ from genie.geometry.grid import GridSpec
 from genie.planning.bank import PathBank, exit_headings
 from genie.planning.config import PlannerConfig
 from genie.planning.cost import CostMaps
-from genie.planning.fusion import angle_diff, batched_kmeans, farthest_first, weighted_mean_path
+from genie.planning.fusion import batched_kmeans, farthest_first, weighted_mean_path
 from genie.planning.plan import Branch
 from genie.planning.score import PathScores
 
@@ -44,7 +44,9 @@ def goal_misalignments(bank: PathBank, indices: np.ndarray, goal_bearing: float)
     segments), as a fraction of π; 0 for paths not listed. Computed once a cycle for every survivor,
     since every branch ranks its members by it."""
     out = np.zeros(bank.size)
-    out[indices] = angle_diff(bank.travel_bearings_rad[indices], goal_bearing).mean(axis=1) / np.pi
+    # both bearings lie in [-π, π], so the wrapped difference is min(|d|, 2π - |d|): no modulo pass
+    d = np.abs(bank.travel_bearings_rad[indices] - goal_bearing)
+    out[indices] = np.minimum(d, 2.0 * np.pi - d).mean(axis=1) / np.pi
     return out
 
 

@@ -271,7 +271,7 @@ def test_defect5_footprint_is_in_metres_at_any_resolution():
     assert footprint_cells(0.6, 1 / 30) == 19
     assert footprint_cells(0.6, 1 / 15) == 9
     coarse = GridSpec(rows=120, cols=120, resolution_m=1 / 15)
-    p = Planner(PlannerConfig(narrow_footprint_m=0.0))  # the full footprint alone
+    p = Planner(PlannerConfig(narrow_footprint_m=0.0, reject_footprint_m=0.0))  # the 0.6 m footprint alone
     for width, ok in ((0.85, True), (0.45, False)):
         for grid in (GRID, coarse):
             m = draw(blank(grid), [(0, -1.0), (0, 20.0)], width, grid=grid)
@@ -380,9 +380,20 @@ def test_config_rejects_bad_values():
     assert replace(PlannerConfig(), beta=2.0).beta == 2.0
 
 
-@pytest.mark.parametrize(("gap_m", "narrow"), [(0.55, True), (0.8, False)])
+def test_rejection_uses_the_robots_footprint_not_the_costs():
+    """A 0.55 m passage: the 0.6 m cost footprint would close it, the 0.45 m rejection footprint (the
+    0.375 m robot plus a margin) lets it through, and the path keeps to its middle."""
+    m = draw(blank(GRID), [(0, -1.0), (0, 20.0)], 0.55, grid=GRID)
+    assert Planner(PlannerConfig()).plan(m, (0.0, 30.0), RES).ok
+    wide = Planner(PlannerConfig(reject_footprint_m=0.6, narrow_footprint_m=0.0)).plan(m, (0.0, 30.0), RES)
+    assert wide.status == "no_path"
+    path = Planner().plan(m, (0.0, 30.0), RES).path_xy_m
+    assert np.abs(path[:, 0]).max() < 0.1
+
+
+@pytest.mark.parametrize(("gap_m", "narrow"), [(0.42, True), (0.8, False)])
 def test_a_gap_too_tight_for_the_full_footprint_is_tried_with_the_narrow_one(planner, gap_m, narrow):
-    """A 1.2 m corridor pinched to ``gap_m`` for 0.6 m: the full 0.6 m footprint cannot pass 0.55 m,
+    """A 1.2 m corridor pinched to ``gap_m`` for 0.6 m: the 0.45 m rejection footprint cannot pass 0.42 m,
     the robot (0.375 m wide) can, so the planner scores the bank again with the narrow footprint."""
     m = corridor(1.2)
     box(m, -0.6, -gap_m / 2, 3.0, 3.6, 0.05)
