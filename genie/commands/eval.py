@@ -3,11 +3,14 @@
 perception: IoU per source, condition and split tag for the default model, the fixed-trapezoid prior,
 the classical model and SAM-TP (with a checkpoint) side by side, inside the BEV too where the camera is
 known; JSON report, Markdown table and a PNG grid of the worst frames.
-missions: the bundled scenario suite in the simulator (faster than real time) for several strategies
-and control modes; a table (checkpoints, score, interventions, collisions, flips, time) as JSON +
-Markdown + PNG. Each run is added to <out>/missions/runs.jsonl as it finishes, and the same command
-again (after Ctrl-C, a crash or a lost node) runs only the runs that are missing. --ray [HEAD:6379]
-spreads the runs over a Ray cluster, one task each (docs/evaluation.md#on-a-ray-cluster)."""
+missions: the bundled scenario suite, or N generated worlds per scenario family (--families campus city
+--worlds 10 --split dev), in the simulator (faster than real time) for several strategies and control
+modes; a table (checkpoints, score, interventions, collisions, flips, time) and, per family, means over
+worlds with 95 % bootstrap intervals and paired comparisons, as JSON + Markdown + PNG. Dev seeds
+(0-999) are for tuning, test seeds (100000-100999) for the report only. Each run is added to
+<out>/missions/runs.jsonl as it finishes, and the same command again (after Ctrl-C, a crash or a lost
+node) runs only the runs that are missing. --ray [HEAD:6379] spreads the runs over a Ray cluster, one
+task each (docs/evaluation.md#on-a-ray-cluster)."""
 
 from __future__ import annotations
 
@@ -19,7 +22,11 @@ from pathlib import Path
 def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("what", choices=["perception", "missions"], help="what to evaluate")
     parser.add_argument("--data", type=Path, help="perception: dataset folder (docs/perception.md)")
-    parser.add_argument("--split", default="test", help="split name, or 'all'")
+    parser.add_argument(
+        "--split", default=None,
+        help="perception: dataset split name, or 'all' (default test); missions: the seed split of the "
+        "--families worlds, dev (seeds 0-999, for tuning; default) or test (100000-100999, for the report only)",
+    )  # fmt: skip
     parser.add_argument("--checkpoint", default=None, help="SAM-TP checkpoint (default $GENIE_SAMTP_CHECKPOINT)")
     parser.add_argument("--device", default="cpu")
     parser.add_argument("--precision", choices=["fp32", "bf16", "fp16"], default="fp32")
@@ -35,8 +42,26 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--out", type=Path, default=Path("out/eval"))
     parser.add_argument("--allow-pickle", action="store_true")
     missions = parser.add_argument_group("missions")
-    missions.add_argument("--scenarios", nargs="*", help="bundled scenario names (default: all)")
-    missions.add_argument("--seeds", type=int, nargs="*", help="world seeds (default: each scenario's own)")
+    missions.add_argument(
+        "--scenarios", nargs="*",
+        help="bundled scenario names, files or generated worlds (campus@17); default: all bundled ones, or none "
+        "with --families",
+    )  # fmt: skip
+    missions.add_argument(
+        "--families", nargs="*", default=None, choices=["campus", "park", "city"],
+        help="scenario families to draw generated worlds from (docs/evaluation.md#scenario-families)",
+    )  # fmt: skip
+    missions.add_argument(
+        "--worlds", type=int, default=10, metavar="N",
+        help="generated worlds per family: the first N seeds of --split (default 10)",
+    )  # fmt: skip
+    missions.add_argument(
+        "--world-seeds", type=int, nargs="*", default=None, metavar="SEED",
+        help="these world seeds of each family instead of the first --worlds (each must be in --split)",
+    )  # fmt: skip
+    missions.add_argument(
+        "--seeds", type=int, nargs="*", help="world seeds of the --scenarios (default: each scenario's own)"
+    )
     missions.add_argument("--strategies", nargs="*", default=["fusion", "no_fusion", "kmeans_only", "euclidean"])
     missions.add_argument("--controls", nargs="*", default=["continuous", "stop-and-go"], help="for fusion")
     missions.add_argument(
@@ -83,10 +108,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _missions(args: argparse.Namespace) -> int:
     from genie.evaluation.ray_runner import RayUnavailable
+    from genie.sim.world_seeds import SplitError
 
     try:
         result = _evaluate(args)
-    except RayUnavailable as exc:
+    except (RayUnavailable, SplitError) as exc:
         print(f"genie eval missions: {exc}")
         return 1
     except KeyboardInterrupt:
@@ -126,6 +152,10 @@ def _evaluate(args: argparse.Namespace) -> dict:
         ray=args.ray is not None,
         ray_address=args.ray or None,
         cpus_per_run=args.cpus_per_run,
+        families=args.families,
+        worlds=args.worlds,
+        split=args.split or "dev",
+        world_seeds=args.world_seeds,
     )
 
 
@@ -155,6 +185,7 @@ def run(args: argparse.Namespace) -> int:
     from genie.perception.data import split_samples
     from genie.perception.evaluate import evaluate, markdown_table, plot_groups, worst_cases_grid, write_report
 
+    args.split = args.split or "test"
     samples = split_samples(args.data, args.split)
     models = _perception_models(args)
     if not models:

@@ -17,7 +17,8 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument(
         "--scenario",
         default="campus_loop",
-        help="scenario YAML file, or the name of a bundled one under missions/scenarios (default campus_loop)",
+        help="scenario YAML file, the name of a bundled one under missions/scenarios (default campus_loop), or a "
+        "generated world (campus@17: family@seed)",
     )
     parser.add_argument("--clock", choices=["realtime", "fast", "lockstep"], help="override the scenario's clock mode")
     parser.add_argument("--speed", type=float, help="speed factor for --clock fast")

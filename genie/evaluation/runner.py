@@ -177,6 +177,7 @@ async def _sim_truth(url: str) -> dict[str, Any]:
     truth["final_speed_mps"] = st["speed_mps"]
     truth["final_command"] = st["command"]
     truth["watchdog_stops"] = st["watchdog_stops"]
+    truth["longest_moving_gap_s"] = st["counters"].get("longest_moving_gap_s")
     return truth
 
 

@@ -55,6 +55,8 @@ def row_of(record: dict[str, Any], config: dict[str, Any]) -> dict[str, Any]:
         "flipped": bool(truth.get("flipped", res["flipped"])),
         "time_s": round(res["elapsed_s"], 1),
         "distance_m": round(res["distance_m"], 1),
+        "odometer_m": None if truth.get("odometer_m") is None else round(truth["odometer_m"], 1),
+        "longest_moving_gap_s": truth.get("longest_moving_gap_s"),
         "guard_stops": res["guard_stops"],
         "recoveries": res["recoveries"],
         "plans": res["plans"],

@@ -8,12 +8,15 @@ newest frame that has *arrived*, and answers 503 when it is older than the SDK's
 from __future__ import annotations
 
 import base64
+import dataclasses
 import math
 from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
 
+from genie.geometry.camera_model import CameraModel
+from genie.geometry.fisheye import FisheyeCamera
 from genie.geometry.mount import CameraMount
 from genie.geometry.robots import RobotProfile
 from genie.sim.dynamics import RobotState
@@ -22,7 +25,7 @@ from genie.sim.environment import Environment
 from genie.sim.link import SimulatedLink
 from genie.sim.mission import SdkError
 from genie.sim.render import Frame, Renderer
-from genie.sim.scenarios import Scenario
+from genie.sim.scenarios import RobotConfig, Scenario
 from genie.sim.world import World
 
 V2_FRAME_TIMEOUT_S = 2.0
@@ -56,6 +59,25 @@ class CameraState:
     captures: int = 0
     failures: int = 0
     last_error: str | None = None
+
+
+def built_front_camera(profile: RobotProfile, robot: RobotConfig) -> tuple[CameraModel, CameraMount]:
+    """The front camera as this robot was built: the profile's mount and lens moved by the scenario's
+    offsets. The navigator keeps the profile's, so an offset is an uncalibrated robot, not a new one."""
+    camera, mount = profile.camera, profile.mount
+    if robot.camera_height_offset_m or robot.camera_pitch_offset_deg:
+        mount = dataclasses.replace(
+            mount,
+            height_m=mount.height_m + robot.camera_height_offset_m,
+            pitch_rad=mount.pitch_rad + math.radians(robot.camera_pitch_offset_deg),
+        )
+    if robot.lens_focal_scale != 1.0 and isinstance(camera, FisheyeCamera):
+        s = robot.lens_focal_scale
+        camera = FisheyeCamera(
+            camera.width, camera.height, camera.fx * s, camera.fy * s, camera.cx, camera.cy, camera.k,
+            mount=mount, notes=camera.notes,
+        )  # fmt: skip
+    return camera, mount
 
 
 class CameraRig:
@@ -123,7 +145,7 @@ class CameraRig:
         if cam.renderer is None:
             p = self.profile
             if name == "front":
-                camera, mount = p.camera, p.mount
+                camera, mount = built_front_camera(p, self.scenario.robot)
                 k = self.scenario.robot.front_camera_scale
                 if k != 1.0:
                     camera = camera.scaled(round(camera.width * k), round(camera.height * k))

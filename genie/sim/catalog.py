@@ -7,6 +7,7 @@ from pathlib import Path
 from typing import Any
 
 from genie.sim.scenarios import LatLon, Scenario, ScenarioError, bundled, hours, load_scenario
+from genie.sim.world_seeds import parse_world_name
 from missions import Mission
 
 #: before this hour or after the second the scene is dark: the rover's lamp goes on
@@ -14,11 +15,16 @@ DAWN_H, DUSK_H = 6.5, 20.0
 
 
 def resolve_scenario(name: str) -> Scenario:
-    """A scenario file, or a bundled scenario by its name with or without the number (``01_campus_loop``,
-    ``campus_loop``)."""
+    """A scenario file, a bundled scenario by its name with or without the number (``01_campus_loop``,
+    ``campus_loop``), or a generated world by its name (``campus@17``: family and seed)."""
     path = Path(name)
     if path.is_file():
         return load_scenario(path)
+    world = parse_world_name(name)
+    if world is not None:
+        from genie.sim.families import family_scenario
+
+        return family_scenario(*world)
     options = bundled()
     for stem, p in options.items():
         if name in (stem, stem.split("_", 1)[-1]):

@@ -24,16 +24,24 @@ def campus(world: World, rng: np.random.Generator, p: dict) -> tuple[Graph, list
     corners = [g.node(-hx, -hy), g.node(hx, -hy), g.node(hx, hy), g.node(-hx, hy)]
     mids = [g.node(0, -hy), g.node(hx, 0), g.node(0, hy), g.node(-hx, 0)]
     ring = [corners[0], mids[0], corners[1], mids[1], corners[2], mids[2], corners[3], mids[3]]
+    surface = p.get("surface", M.PAVED)
     for a, b in zip(ring, ring[1:] + ring[:1], strict=True):
-        g.edge(a, b, 2.6, M.PAVED, curve=rng.uniform(-0.06, 0.06))
+        g.edge(a, b, 2.6, surface, curve=rng.uniform(-0.06, 0.06))
     plaza = g.node(rng.uniform(-5, 5), rng.uniform(-5, 5))
     for m in mids:  # spokes meet at the plaza: a multi-way junction
-        g.edge(m, plaza, 2.2, M.PAVED, curve=rng.uniform(-0.1, 0.1))
+        g.edge(m, plaza, 2.2, surface, curve=rng.uniform(-0.1, 0.1))
     diag = g.node(-hx * 0.45, hy * 0.45)  # a Y junction off a spoke
     g.edge(corners[3], diag, 2.0, M.GRAVEL)
     g.edge(diag, plaza, 2.0, M.GRAVEL)
-    spur_end = g.node(hx * 0.5, -hy * 0.35)  # a dead end
-    g.edge(mids[1], spur_end, 2.0, M.PAVED, curve=0.1)
+    dead_ends = int(p.get("dead_ends", 1))
+    if dead_ends >= 1:
+        spur_end = g.node(hx * 0.5, -hy * 0.35)  # a dead end
+        g.edge(mids[1], spur_end, 2.0, M.PAVED, curve=0.1)
+    for i in (0, 2)[: max(0, dead_ends - 1)]:  # more: from another side's middle, inward beside its spoke
+        mx, my = g.nodes[mids[i]]
+        cx, cy = g.nodes[corners[i]]
+        end = g.node(0.5 * mx + 0.35 * (cx - mx), 0.5 * my + 0.35 * (cy - my))
+        g.edge(mids[i], end, 2.0, surface, curve=rng.uniform(-0.1, 0.1))
     paint = Painter(world)
     for _i, _j, w, m, pts in g.edges:
         paint.polyline(pts, w, m)
@@ -95,7 +103,11 @@ def city(world: World, rng: np.random.Generator, p: dict) -> tuple[Graph, list[i
     nx, ny = len(xs) - 1, len(ys) - 1
     d = road_h + curb + walk / 2
     corner: dict[tuple[int, int, int], int] = {}
-    closed = {(int(rng.integers(1, nx)), int(rng.integers(0, ny))) for _ in range(max(1, nx // 2))}  # T junctions
+    n_closed = max(1, int(nx * p.get("closed_streets", 0.5)))
+    closed = {(int(rng.integers(1, nx)), int(rng.integers(0, ny))) for _ in range(n_closed)}  # T junctions
+    for bi in range(1, nx):  # a street closed along its whole length would cut the city in two: reopen one
+        if all((bi, bj) in closed for bj in range(ny)):
+            closed.discard((bi, ny - 1))
     for bi in range(nx):
         for bj in range(ny):
             x0, x1, y0, y1 = xs[bi], xs[bi + 1], ys[bj], ys[bj + 1]

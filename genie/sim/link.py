@@ -28,6 +28,9 @@ class Counters:
     frames_late: int = 0
     telemetry_sent: int = 0
     telemetry_lost: int = 0
+    #: the longest time between two commands reaching the SDK while the earlier one asked the rover to move:
+    #: how long the rover ran on a stale command (the watchdog's concern), in simulated seconds
+    longest_moving_gap_s: float = 0.0
 
 
 class SimulatedLink:
@@ -42,7 +45,16 @@ class SimulatedLink:
         self.pending: list[tuple[float, DriveCommand]] = []
         self.last_delivered_t: float | None = None
         self.last_received_t: float | None = None
+        self.last_received_moving = False
         self.stop_pending = False
+
+    def received(self, cmd: DriveCommand, t: float) -> None:
+        """A command reached the SDK at ``t``: note it, and how long the rover drove on the one before."""
+        if self.last_received_t is not None and self.last_received_moving:
+            gap = t - self.last_received_t
+            self.counters.longest_moving_gap_s = max(self.counters.longest_moving_gap_s, round(gap, 4))
+        self.last_received_t = t
+        self.last_received_moving = cmd.moving
 
     def down(self, t: float) -> bool:
         return self.faults.active("link_down", t) is not None

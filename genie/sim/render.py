@@ -98,7 +98,7 @@ class Renderer:
         cosang = d[self.gidx] @ fwd
         self.lamp_g = (np.clip((cosang - 0.55) / 0.4, 0, 1) ** 1.5 * 2.2 / (1.0 + (gs / 3.5) ** 2)).astype(np.float32)
         self.textures = ground_textures().reshape(-1, 3)
-        self.mean_rgb = M.MEAN_RGB
+        self.mean_rgb = M.MEAN_RGB if world.ground_rgb is None else world.ground_rgb
         self.ambient, self.direct, tint = env.light()
         self.tint = tint.astype(np.float32)
         zen, hor = env.sky_colours()

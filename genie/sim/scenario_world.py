@@ -10,6 +10,7 @@ import math
 
 import numpy as np
 
+from genie.sim import materials as M
 from genie.sim.scenarios import Scenario
 from genie.sim.world import World
 from genie.sim.worldgen import generate
@@ -29,7 +30,17 @@ def build_world(sc: Scenario) -> World:
         puddles=w.puddles,
         n_checkpoints=sc.mission.checkpoints if sc.mission else None,
         name=sc.name,
+        layout_params={
+            "dead_ends": w.dead_ends,
+            "closed_streets": w.closed_streets,
+            "surface": M.material_id(w.path_surface),
+        },
     )
+    if w.surface_colours:
+        rgb = M.MEAN_RGB.copy()
+        for name, colour in w.surface_colours.items():
+            rgb[M.material_id(name)] = colour
+        world.ground_rgb = rgb
     if sc.mission and sc.mission.checkpoint_list:
         pts = [world.frame.to_enu(p.lat, p.lon) for p in sc.mission.checkpoint_list]
         world.checkpoints_xy = np.array(pts, dtype=np.float64)

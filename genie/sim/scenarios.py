@@ -40,6 +40,25 @@ class WorldConfig(_Strict):
     clutter: float = Field(1.0, ge=0, le=5)
     trees: int = Field(60, ge=0, le=2000)
     puddles: float = Field(1.0, ge=0, le=10)
+    #: campus: spurs that end nowhere (1 = the layout's own dead end; up to 3)
+    dead_ends: int = Field(1, ge=0, le=3)
+    #: city: road segments a building closes (T junctions), per block along a side; never a whole street
+    closed_streets: float = Field(0.5, ge=0, le=1)
+    #: campus: the material of the loop and its spokes (default paved)
+    path_surface: Literal["paved", "sidewalk", "gravel", "plaza"] = "paved"
+    #: daylight mean colour of named materials ({sidewalk: [r, g, b]}), instead of the material table's
+    surface_colours: dict[str, tuple[int, int, int]] = Field(default_factory=dict)
+
+    @field_validator("surface_colours")
+    @classmethod
+    def _colours(cls, v: dict[str, tuple[int, int, int]]) -> dict[str, tuple[int, int, int]]:
+        from genie.sim.materials import material_id
+
+        for name, rgb in v.items():
+            material_id(name)
+            if not all(0 <= c <= 255 for c in rgb):
+                raise ValueError(f"surface_colours.{name}: each channel must be within 0..255, got {list(rgb)}")
+        return v
 
 
 class StartPose(_Strict):
@@ -55,6 +74,11 @@ class RobotConfig(_Strict):
     #: it). 1 = the real rover's frames; the mission-suite evaluation uses less for speed, since the
     #: navigator works on a 256-px-wide image whatever the camera sends.
     front_camera_scale: float = Field(1.0, ge=0.25, le=1.0)
+    #: the real camera's mount and lens against the profile's (which the navigator assumes): a robot built
+    #: within tolerance, seen by a navigator that does not know it
+    camera_height_offset_m: float = Field(0.0, ge=-0.05, le=0.05)
+    camera_pitch_offset_deg: float = Field(0.0, ge=-5, le=5)
+    lens_focal_scale: float = Field(1.0, ge=0.9, le=1.1)
     start: StartPose | None = None
     battery_pct: float = Field(96.0, ge=0, le=100)
 

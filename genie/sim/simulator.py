@@ -167,7 +167,7 @@ class Simulator:
             c = parse_control(body, link.cmd.lamp, self.scenario.strict_control)
             self.counters.commands_received += 1
             self.command_log.append((time.time(), c.linear, c.angular))
-            link.last_received_t = self.t
+            link.received(c, self.t)
             if link.down(self.t):
                 raise SdkError(500, "Failed to send control command: rover link is down")
             if link.stop_pending and c.moving:

@@ -136,6 +136,8 @@ class World:
     background: int = M.GRASS
     name: str = "world"
     seed: int = 0
+    #: (N_MATERIALS, 3) daylight mean colour per material, where the world's differ from the table's
+    ground_rgb: np.ndarray | None = None
     _blocked: np.ndarray | None = field(default=None, repr=False)
 
     # -- raster indexing -------------------------------------------------------------------------

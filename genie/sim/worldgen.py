@@ -58,13 +58,16 @@ def generate(
     trees: int = 60,
     n_checkpoints: int | None = None,
     name: str | None = None,
+    layout_params: dict | None = None,
 ) -> World:
-    """Build a world. ``clutter`` scales obstacles by the paths (and how many stand on their edges)."""
+    """Build a world. ``clutter`` scales obstacles by the paths (and how many stand on their edges);
+    ``layout_params`` are the layout's own knobs (``dead_ends``, ``closed_streets``, ``surface``), whose
+    defaults give the worlds built without them."""
     if layout not in LAYOUTS:
         raise ValueError(f"unknown layout {layout!r}; known: {', '.join(LAYOUTS)}")
     rng = np.random.default_rng(seed)
     world = _new_world(size_m, resolution_m, M.GRASS, origin, name or f"{layout}-{seed}", seed)
-    params = {"density": density, "puddles": puddles}
+    params = {"density": density, "puddles": puddles, **(layout_params or {})}
     graph, waypoints = {"campus": campus, "park": park, "city": city}[layout](world, rng, params)
     for pts, w in _paths_for_dressing(graph):
         dress_path(world, rng, pts, w, clutter)
