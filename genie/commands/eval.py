@@ -10,7 +10,10 @@ worlds with 95 % bootstrap intervals and paired comparisons, as JSON + Markdown 
 (0-999) are for tuning, test seeds (100000-100999) for the report only. Each run is added to
 <out>/missions/runs.jsonl as it finishes, and the same command again (after Ctrl-C, a crash or a lost
 node) runs only the runs that are missing. --ray [HEAD:6379] spreads the runs over a Ray cluster, one
-task each (docs/evaluation.md#on-a-ray-cluster)."""
+task each (docs/evaluation.md#on-a-ray-cluster).
+planner: path-selection accuracy of every strategy, our re-implementation of the authors' planner and
+(--authors-code) their own code, on the same seeded map families and real frames' BEVs with
+hand-labelled arms; intervals and paired differences (docs/planner.md)."""
 
 from __future__ import annotations
 
@@ -20,12 +23,13 @@ from pathlib import Path
 
 
 def add_arguments(parser: argparse.ArgumentParser) -> None:
-    parser.add_argument("what", choices=["perception", "missions"], help="what to evaluate")
+    parser.add_argument("what", choices=["perception", "missions", "planner"], help="what to evaluate")
     parser.add_argument("--data", type=Path, help="perception: dataset folder (docs/perception.md)")
     parser.add_argument(
         "--split", default=None,
         help="perception: dataset split name, or 'all' (default test); missions: the seed split of the "
-        "--families worlds, dev (seeds 0-999, for tuning; default) or test (100000-100999, for the report only)",
+        "--families worlds, dev (seeds 0-999, for tuning; default) or test (100000-100999, for the report only); "
+        "planner: the map families' seed split, dev (default) or test",
     )  # fmt: skip
     parser.add_argument("--checkpoint", default=None, help="SAM-TP checkpoint (default $GENIE_SAMTP_CHECKPOINT)")
     parser.add_argument("--device", default="cpu")
@@ -105,6 +109,10 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
         "default 0 only; give 0 1.5 for both)",
     )  # fmt: skip
 
+    from genie.commands import eval_planner
+
+    eval_planner.add_arguments(parser)
+
 
 def _missions(args: argparse.Namespace) -> int:
     from genie.evaluation.ray_runner import RayUnavailable
@@ -180,6 +188,11 @@ def _perception_models(args: argparse.Namespace) -> dict:
 def run(args: argparse.Namespace) -> int:
     if args.what == "missions":
         return _missions(args)
+    if args.what == "planner":
+        from genie.commands import eval_planner
+
+        args.split = args.split or "dev"
+        return eval_planner.run(args)
     if args.data is None:
         raise SystemExit("genie eval perception: --data DATASET_FOLDER is required")
     from genie.perception.data import split_samples

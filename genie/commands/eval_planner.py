@@ -120,6 +120,23 @@ def _stretch_family(path: Path) -> dict[str, list]:
     return {"real_stretch": scenes}
 
 
+def _failures(families: dict[str, list], hits: dict, planners: dict, path: Path, n: int = 16) -> Path:
+    """A montage of the scenes the first planner got wrong (one or two per family first), with its paths."""
+    from genie.planning.scenes import save_montage
+
+    first = next(iter(planners))
+    missed = [(f, i) for f, rows in hits.items() for i, ok in enumerate(rows[first]) if not ok]
+    by_family: list[tuple[str, int]] = []
+    for rnd in range(2):  # spread over families before taking a third from any
+        by_family += [m for f in families for m in [x for x in missed if x[0] == f][rnd : rnd + 1]]
+    shown = [families[f][i] for f, i in by_family[:n]]
+    if not shown:
+        return path
+    p = planners[first]
+    paths = [p.plan(s.traversability, s.goal_xy_m, s.resolution_m).path_xy_m for s in shown]
+    return save_montage(shown, path, paths)
+
+
 def run(args: argparse.Namespace) -> int:
     from genie.planning.evaluate import run_planners, summarise, write
     from genie.planning.scenes.families import FAMILIES, family_scenes
@@ -147,6 +164,7 @@ def run(args: argparse.Namespace) -> int:
         "seconds": time.perf_counter() - t0,
     }
     files = write(result, args.out, names, stem=f"eval_planner_{args.split}")
+    files.append(_failures(families, hits, planners, args.out / f"eval_planner_{args.split}_failures.png"))
     print(files[1].read_text())
     print("wrote " + ", ".join(str(f) for f in files))
     print(json.dumps({k: round(v["mean"], 3) for k, v in result["summary"]["all"].items()}))

@@ -56,3 +56,19 @@ def test_bench_planner_and_bev_write_json_and_png(tmp_path, capsys):
     assert all(c["speedup_median"] > 1 for c in bev["cases"].values())
     assert (tmp_path / "bench_planner.png").stat().st_size > 1000
     assert "median ms" in capsys.readouterr().out
+
+
+def test_eval_planner_writes_accuracy_with_intervals_and_paired_differences(tmp_path, capsys):
+    out = tmp_path / "out"
+    args = ["eval", "planner", "--map-families", "corridors", "dead_ends_far", "--maps", "3", "--planners",
+            "fusion", "kmeans_only", "--real", str(tmp_path / "none"), "--out", str(out)]  # fmt: skip
+    assert main(args) == 0
+    result = json.loads((out / "eval_planner_dev.json").read_text())
+    assert result["split"] == "dev" and set(result["summary"]["families"]) == {"corridors", "dead_ends_far"}
+    far = result["summary"]["families"]["dead_ends_far"]
+    assert far["accuracy"]["fusion"]["mean"] == 1.0  # recognised: no path
+    assert far["vs_baseline"]["kmeans_only"]["diff"] > 0
+    assert (out / "eval_planner_dev.md").read_text().startswith("| family | n | fusion | kmeans_only |")
+    assert (out / "eval_planner_dev.png").stat().st_size > 1000
+    with pytest.raises(SystemExit, match="dev .tuning. or test"):
+        main([*args[:2], "--split", "train", *args[2:]])
