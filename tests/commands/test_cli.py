@@ -70,5 +70,5 @@ def test_eval_planner_writes_accuracy_with_intervals_and_paired_differences(tmp_
     assert far["vs_baseline"]["kmeans_only"]["diff"] > 0
     assert (out / "eval_planner_dev.md").read_text().startswith("| family | n | fusion | kmeans_only |")
     assert (out / "eval_planner_dev.png").stat().st_size > 1000
-    with pytest.raises(SystemExit, match="dev .tuning. or test"):
+    with pytest.raises(SystemExit, match=r"dev \(tuning\) or test"):
         main([*args[:2], "--split", "train", *args[2:]])
