@@ -20,7 +20,7 @@ from sqlmodel import Session, select
 from backend.api.errors import install_error_handlers
 from backend.api.middleware import RequestGuard
 from backend.api.pages import install_pages
-from backend.api.routes import interventions, live, missions, rovers, runs, system
+from backend.api.routes import interventions, labels, live, missions, rovers, runs, system
 from backend.core.db import check_not_replaced, make_engine, note_database, upgrade
 from backend.core.settings import Settings
 from backend.models import Mission
@@ -97,6 +97,8 @@ def _lifespan(settings: Settings, engine: Engine, start_simulator: bool):  # typ
             yield
         finally:
             await asyncio.to_thread(manager.shutdown)
+            if getattr(app.state, "finetune", None) is not None:
+                await asyncio.to_thread(app.state.finetune.shutdown)
             engine.dispose()
 
     return lifespan
@@ -145,7 +147,7 @@ def create_app(settings: Settings | None = None, *, start_simulator: bool = True
 
     install_error_handlers(app, body_limit)
 
-    for r in (system, missions, runs, interventions, rovers, live):
+    for r in (system, missions, runs, interventions, rovers, live, labels):
         app.include_router(r.router)
 
     install_pages(app)

@@ -236,5 +236,62 @@ class ViewerOut(BaseModel):
     reason: str = ""
 
 
+class CompareIntervention(BaseModel):
+    t_s: float | None  #: mission time it started
+    duration_s: float | None  #: None while it is still open
+    reason: str
+    requested_by_robot: bool = False
+
+
+class CompareInterventions(BaseModel):
+    count: int
+    total_s: float
+    items: list[CompareIntervention]
+
+
+class CompareRecovery(BaseModel):
+    t_s: float
+    reason: str | None  #: why the navigator judged itself stuck
+    behaviour: str | None
+    ok: bool | None  #: None: the behaviour had not ended when the run did
+
+
+class CompareRecoveries(BaseModel):
+    count: int
+    succeeded: int
+    items: list[CompareRecovery]
+
+
+class CompareGuardStops(BaseModel):
+    count: int
+    t_s: list[float]
+
+
+class CompareRunOut(BaseModel):
+    """One run of a comparison; times are mission time (s), positions the frame of ``CompareOut.frame_mission_id``."""
+
+    run_id: int
+    run: RunOut
+    mission_id: int
+    trajectory: list[list[float]]  #: ``[t_s, east_m, north_m]``, thinned for drawing
+    distance_m: float  #: along the whole stored trajectory
+    duration_s: float
+    checkpoint_times_s: list[float | None]  #: per checkpoint of the run's mission; None = not reached
+    score_timeline: list[list[float]]  #: ``[t_s, score]`` at every change, ending at the run's score
+    final_score: float | None
+    max_score: float
+    interventions: CompareInterventions
+    recoveries: CompareRecoveries
+    collision_guard_stops: CompareGuardStops  #: the collision guard stopped the rover before an obstacle
+
+
+class CompareOut(BaseModel):
+    runs: list[CompareRunOut]
+    missions: list[MissionOut]  #: each mission of the runs once, in the order of the runs
+    same_mission: bool
+    frame_mission_id: int  #: every trajectory is in this mission's ENU frame (the first run's)
+    max_runs: int
+
+
 class Message(BaseModel):
     detail: str

@@ -27,6 +27,10 @@ class Settings(BaseSettings):
     #: a run's recording keeps one camera frame this often, this wide (most of a recording's size)
     recording_frame_every_s: float = Field(1.0, gt=0, le=60)
     recording_frame_width: int = Field(320, ge=64, le=1920)
+    #: every planning cycle's camera frame is kept for labelling (``runs/<id>/frames/``), this wide, up to this
+    #: many MB per run (past half of it every 2nd, past 3/4 every 4th …; 0 = none kept)
+    run_frames_max_mb: float = Field(64.0, ge=0, le=100_000)
+    run_frames_width: int = Field(320, ge=64, le=1920)
     token: str | None = None  #: None = generated once and kept in ``<data_dir>/token``
     public_read: bool = True
     cors_origins: Annotated[list[str], NoDecode] = Field(default_factory=list)

@@ -1,16 +1,27 @@
-// Entry point: hash router (#/missions, #/runs/{id}, #/live, #/history), the token, banners,
+// Entry point: hash router (#/missions, #/runs/{id}, #/live, #/history, #/compare?runs=…), the token, banners,
 // the always-visible emergency stop and the keyboard shortcuts.
 
 import { auth, checkAuth, config, get, loadConfig, onAuthChange, post, setToken, takeTokenFromUrl } from "./api.js";
 import * as alerts from "./alerts.js";
+import * as compare from "./pages/compare.js";
+import * as datasets from "./pages/datasets.js";
 import * as history from "./pages/history.js";
+import * as label from "./pages/label.js";
 import * as editor from "./pages/mission_editor.js";
 import * as missions from "./pages/missions.js";
 import * as run from "./pages/run/index.js";
 import { $, $$, toast, typingTarget } from "./util.js";
 
-const VIEWS = { missions: "#view-missions", editor: "#view-editor", run: "#view-run", history: "#view-history" };
-const PAGES = { missions, editor, run, history };
+const VIEWS = {
+  missions: "#view-missions",
+  editor: "#view-editor",
+  run: "#view-run",
+  history: "#view-history",
+  compare: "#view-compare",
+};
+const PAGES = { missions, editor, run, history, compare };
+Object.assign(VIEWS, { label: "#view-label", datasets: "#view-datasets" }); // labelling frames from runs
+Object.assign(PAGES, { label, datasets });
 
 const state = {
   page: null,
@@ -269,7 +280,13 @@ function parseRoute() {
   const [a, b] = parts;
   if (a === "runs" && b !== undefined && /^\d+$/.test(b)) return { page: "run", params: { id: Number(b) } };
   if (a === "live" || a === "runs") return { page: "run", params: { latest: true } };
+  if (a === "label" && b && /^\d+$/.test(b)) return { page: "label", params: { id: Number(b) } };
+  if (a === "datasets") return { page: "datasets", params: {} };
   if (a === "history") return { page: "history", params: b && /^\d+$/.test(b) ? { id: Number(b) } : {} };
+  if (a === "compare") {
+    const m = h.match(/[?&]runs=([^&]*)/);
+    return { page: "compare", params: { runs: m ? m[1].replace(/%2C/gi, ",") : "" } };
+  }
   if (a === "missions" && b === "new") return { page: "editor", params: {} };
   if (a === "missions" && b && /^\d+$/.test(b) && parts[2] === "edit") {
     return { page: "editor", params: { id: Number(b) } };
@@ -288,7 +305,8 @@ async function route() {
   for (const [name, sel] of Object.entries(VIEWS)) $(sel).hidden = name !== page;
   for (const a of $$(".nav a")) {
     const r = a.dataset.route;
-    const mine = r === page || (r === "live" && page === "run") || (r === "missions" && page === "editor");
+    const mine =
+      r === page || (r === "live" && page === "run") || (r === "missions" && page === "editor") || (r === "history" && page === "compare") || (r === "history" && page === "label");
     a.classList.toggle("active", mine);
   }
   document.body.dataset.page = page;
@@ -320,6 +338,9 @@ async function start() {
   editor.init(appCtx);
   run.init(appCtx);
   history.init(appCtx);
+  label.init(appCtx);
+  datasets.init(appCtx);
+  compare.init(appCtx);
   window.addEventListener("hashchange", () => {
     // a link with #token=… opened in this tab: take the token, then route as usual
     if (/token=/.test(window.location.hash)) {

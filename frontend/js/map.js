@@ -1,6 +1,7 @@
 // Offline map of the local ENU frame on a canvas: grid, scale bar, north arrow, checkpoints with their
 // acceptance radius, the trajectory, GPS fixes with their uncertainty, the robot, its planned path and
-// the route to the checkpoint over the navigator's remembered map (dashed).
+// the route to the checkpoint over the navigator's remembered map (dashed); or several runs' trajectories
+// (`tracks`), each in its own colour.
 // With a tile URL template ({z}/{x}/{y}) and the frame's WGS84 origin, web-mercator tiles are drawn
 // underneath; without internet they simply fail to load and the map stays as it is.
 // An `edit` handler ({down, move, up, click}, each given the ENU point and the event) lets a page take a
@@ -51,6 +52,7 @@ export class EnuMap {
       robot: null, // {e, n, yaw, sigma}
       path: null, // [[e, n], ...]
       route: null, // [[e, n], ...] to the checkpoint
+      tracks: [], // [{points: [[e, n], ...], color}]: several runs' trajectories overlaid
       origin: null, // {lat, lon}
     };
     this.tileUrl = null;
@@ -168,6 +170,7 @@ export class EnuMap {
       pts.push([cp.e - r, cp.n - r], [cp.e + r, cp.n + r]);
     }
     for (const p of this.data.trajectory) pts.push(p);
+    for (const t of this.data.tracks || []) for (const p of t.points) pts.push(p);
     if (this.data.robot) pts.push([this.data.robot.e, this.data.robot.n]);
     if (!pts.length) pts.push([-20, -20], [20, 20]);
     let [x0, y0, x1, y1] = [Infinity, Infinity, -Infinity, -Infinity];
@@ -287,8 +290,14 @@ export class EnuMap {
       ctx.font = "bold 11px system-ui, sans-serif";
       ctx.fillText(`${cp.reached ? "✓ " : ""}${cp.name || `CP${i + 1}`}`, x + 7, y - 7);
     });
-    // straight lines between checkpoints
-    this._polyline(ctx, d.checkpoints.map((cp) => [cp.e, cp.n]), "rgba(239,83,80,0.35)", 1, [2, 6]);
+    // straight lines between checkpoints (of one mission: `group` tells several missions' apart)
+    const groups = new Map();
+    for (const cp of d.checkpoints) {
+      const g = cp.group ?? 0;
+      if (!groups.has(g)) groups.set(g, []);
+      groups.get(g).push([cp.e, cp.n]);
+    }
+    for (const pts of groups.values()) this._polyline(ctx, pts, "rgba(239,83,80,0.35)", 1, [2, 6]);
     // GPS fixes with their 1-sigma circle
     for (const g of d.gps) {
       const [x, y] = this.toPx(g.e, g.n);
@@ -303,6 +312,20 @@ export class EnuMap {
     }
     // trajectory
     this._polyline(ctx, d.trajectory, COLORS.traj, 2);
+    // other runs' trajectories, each in its colour, with a dot where it ended
+    for (const t of d.tracks || []) {
+      this._polyline(ctx, t.points, t.color, 2.5, t.dash || []);
+      const end = t.points[t.points.length - 1];
+      if (!end) continue;
+      const [x, y] = this.toPx(end[0], end[1]);
+      ctx.beginPath();
+      ctx.arc(x, y, 4.5, 0, 2 * Math.PI);
+      ctx.fillStyle = t.color;
+      ctx.fill();
+      ctx.strokeStyle = "#000";
+      ctx.lineWidth = 1;
+      ctx.stroke();
+    }
     // route to the checkpoint over the remembered map
     this._polyline(ctx, d.route, COLORS.route, 2, [6, 5]);
     // planned path ahead

@@ -21,8 +21,17 @@ ALWAYS_OPEN = {"/api/health", "/", "/api/docs"}  #: /api/docs: a static page (Sw
 ALWAYS_TOKEN = {"/api/auth"}
 
 
+#: reads of things a finished run without kept frames does not have: no frame 1, no labelled set "1", no job 1
+NOT_THERE = {
+    "/api/runs/{run_id}/frames/{index}/image",
+    "/api/runs/{run_id}/frames/{index}/proposal",
+    "/api/labels/{name}",
+    "/api/labels/{name}/runs/{run_id}/frames/{index}/mask",
+    "/api/finetune/{job_id}",
+}
+
 #: routes whose required query parameters the walk fills in (a path parameter becomes 1)
-REQUIRED_QUERY = {"/api/runs/compare/viewer": "?ids=1&ids=1"}
+REQUIRED_QUERY = {"/api/runs/compare/viewer": "?ids=1&ids=1", "/api/runs/compare": "?ids=1,2"}
 
 
 def _fill(path: str) -> str:
@@ -86,7 +95,7 @@ def test_reads_are_public_by_default(fresh_server: LiveServer):
 
 
 def _finished_run(srv: LiveServer) -> int:
-    """Mission 1 (uploaded) and a finished run 1 of it (written straight to the database: no simulator)."""
+    """Mission 1 (uploaded) and finished runs 1 and 2 of it (written straight to the database: no simulator)."""
     from sqlmodel import Session
 
     from backend.models import Run
@@ -95,6 +104,7 @@ def _finished_run(srv: LiveServer) -> int:
     with Session(srv.app.state.engine) as s:
         run = Run(mission_id=1, rover="sim", status="stopped", checkpoints_total=2)
         s.add(run)
+        s.add(Run(mission_id=1, rover="sim", status="stopped", checkpoints_total=2))  # for the comparison
         s.commit()
         return int(run.id)  # type: ignore[arg-type]
 
@@ -114,7 +124,7 @@ def test_reads_need_the_token_without_public_read(tmp_path):
             assert r.status_code == 401, (path, r.status_code, r.text)
             assert srv.get(url, headers={"Authorization": "Bearer nope"}).status_code == 403, path
             ok = srv.get(url, headers=AUTH)
-            want = 404 if path.endswith("/recording") else 200  # run 1 has no .rrd
+            want = 404 if path.endswith("/recording") or path in NOT_THERE else 200  # run 1 has no .rrd
             assert ok.status_code == want, (path, ok.status_code, ok.text)
         assert srv.get("/api/config", headers=AUTH).json()["public_read"] is False
         # the live view needs the token too (run 1 exists: with the token it says hello)

@@ -1,4 +1,4 @@
-"""Runs: start a mission on a rover, pause / resume / stop, list, show, score, events, trajectory,
+"""Runs: start a mission on a rover, pause / resume / stop, list, show, compare, score, events, trajectory,
 the ``.rrd`` recording and its Rerun viewer link."""
 
 from __future__ import annotations
@@ -14,9 +14,20 @@ from sqlmodel import select
 from starlette.concurrency import run_in_threadpool
 
 from backend.api.deps import ManagerDep, Read, SessionDep, SettingsDep, Write
-from backend.api.views import mission_origin, run_facts, run_out
-from backend.models import ACTIVE_STATUSES, FINAL_STATUSES, Intervention, Mission, Run, RunEvent
-from backend.schemas import EventOut, InterventionOut, Message, RunCreate, RunOut, ScoreOut, ViewerOut
+from backend.api.views import mission_origin, mission_out, run_facts, run_out
+from backend.models import ACTIVE_STATUSES, FINAL_STATUSES, CheckpointEvent, Intervention, Mission, Run, RunEvent
+from backend.schemas import (
+    CompareOut,
+    CompareRunOut,
+    EventOut,
+    InterventionOut,
+    Message,
+    RunCreate,
+    RunOut,
+    ScoreOut,
+    ViewerOut,
+)
+from backend.services.compare import MAX_COMPARE, compare_entry, parse_ids, reframe
 from backend.services.missions import from_row
 from backend.services.run import RunStateError, Supervision
 from backend.services.scoring import run_score
@@ -80,6 +91,8 @@ def start_run(body: RunCreate, s: SessionDep, manager: ManagerDep, settings: Set
         teleop_deadman_s=settings.teleop_deadman_s,
         stop_retry_s=settings.rover_stop_retry_s,
         priority_boost=settings.worker_priority_boost,
+        frames_max_mb=settings.run_frames_max_mb,
+        frames_width=settings.run_frames_width,
     )
     try:
         manager.start(int(run.id), from_row(mission), mission_origin(mission), body.rover, opts, supervision)  # type: ignore[arg-type]
@@ -110,6 +123,74 @@ def list_runs(
     rows = s.exec(q.options(defer(Run.trajectory))).all()  # type: ignore[arg-type]
     facts = run_facts(s, [int(r.id) for r in rows])  # type: ignore[arg-type]
     return [run_out(s, r, manager, facts) for r in rows]
+
+
+@router.get(
+    "/compare",
+    response_model=CompareOut,
+    dependencies=[Read],
+    responses={404: {"model": Message}, 422: {"model": Message}},
+)
+def compare_runs(
+    s: SessionDep,
+    manager: ManagerDep,
+    ids: Annotated[list[str] | None, Query(max_length=64, description="run ids: ids=1,2 or ids=1&ids=2")] = None,
+) -> CompareOut:
+    """Two to six runs side by side: trajectories, score over time, checkpoint times, interventions,
+    recoveries. Runs of different missions compare too (``same_mission`` says so)."""
+    try:
+        run_ids = parse_ids([i[:200] for i in ids or []])
+    except ValueError as exc:
+        raise HTTPException(422, str(exc)) from None
+    runs = {r.id: r for r in s.exec(select(Run).where(Run.id.in_(run_ids))).all()}  # type: ignore[union-attr]
+    missing = [i for i in run_ids if i not in runs]
+    if missing:
+        raise HTTPException(404, f"run{'s' if len(missing) > 1 else ''} {', '.join(map(str, missing))} not found")
+    missions: dict[int, Mission] = {}
+    for r in runs.values():
+        m = s.get(Mission, r.mission_id)
+        if m is None:
+            raise HTTPException(404, f"mission {r.mission_id} of run {r.id} not found")
+        missions[r.mission_id] = m
+    facts = run_facts(s, run_ids)
+    frame_mission = missions[runs[run_ids[0]].mission_id]
+    frame = mission_origin(frame_mission)
+    out = []
+    for rid in run_ids:
+        run, mission = runs[rid], missions[runs[rid].mission_id]
+        sup = manager.get(rid)
+        trajectory = list(sup.trajectory) if sup is not None else list(run.trajectory or [])
+        elapsed = sup.elapsed_s if sup is not None else run.elapsed_s
+        score = sup.score() if sup is not None else run.score
+        entry = compare_entry(
+            run,
+            mission,
+            trajectory,
+            list(s.exec(select(CheckpointEvent).where(CheckpointEvent.run_id == rid)).all()),
+            list(s.exec(select(Intervention).where(Intervention.run_id == rid).order_by(Intervention.id)).all()),  # type: ignore[arg-type]
+            list(
+                s.exec(
+                    select(RunEvent)
+                    .where(
+                        RunEvent.run_id == rid,
+                        RunEvent.kind.in_(("stuck", "recovery_end", "collision_guard", "intervention_start")),  # type: ignore[attr-defined]
+                    )
+                    .order_by(RunEvent.id)  # type: ignore[arg-type]
+                ).all()
+            ),
+            float(elapsed),
+            score,
+        )
+        entry["trajectory"] = reframe(entry["trajectory"], mission_origin(mission), frame)
+        out.append(CompareRunOut(run=run_out(s, run, manager, facts), **entry))
+    order = list(dict.fromkeys(runs[i].mission_id for i in run_ids))
+    return CompareOut(
+        runs=out,
+        missions=[mission_out(s, missions[m]) for m in order],
+        same_mission=len(order) == 1,
+        frame_mission_id=int(frame_mission.id),  # type: ignore[arg-type]
+        max_runs=MAX_COMPARE,
+    )
 
 
 @router.get("/{run_id}", response_model=RunOut, dependencies=[Read], responses=_404)

@@ -30,6 +30,8 @@ class Supervision:
     teleop_deadman_s: float = 0.5  #: teleop commands older than this stop the rover
     stop_retry_s: float = 1.0  #: while the link is down, a stop is retried this often
     priority_boost: int = 5  #: the worker's nice value this much below the server's, where allowed (0 = leave)
+    frames_max_mb: float = 64.0  #: camera frames kept for labelling, at most this much per run (0 = none)
+    frames_width: int = 320  #: kept frames are downscaled to this width
 
 
 @dataclass(frozen=True)
@@ -46,3 +48,4 @@ class WorkerSpec:
     recording_path: str | None = None
     rerun_grpc_url: str | None = None
     rover_id: str = "sim"
+    frames_dir: str | None = None  #: where the frames kept for labelling go (None = none kept)

@@ -264,6 +264,7 @@ class RunSupervisor:
             recording_path=str(self.recording_path),
             rerun_grpc_url=viewer.grpc_url if viewer is not None and getattr(viewer, "running", False) else None,
             rover_id=self.rover.id,
+            frames_dir=str(self.recording_path.parent / "frames") if self.recording_path is not None else None,
         )
 
     def _apply(self, msg: Any) -> ch.Finished | None:

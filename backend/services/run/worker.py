@@ -25,6 +25,7 @@ from multiprocessing.connection import Connection
 from typing import Any
 
 from backend.services.run import channel as ch
+from backend.services.run.frame_store import FrameStore, store_for_run
 from backend.services.run.media import MediaThread
 from backend.services.run.reports import ReportSender, plain
 from backend.services.run.spec import FINAL_STATUS, WorkerSpec
@@ -63,6 +64,7 @@ class RunWorker:
         self.rover: Any = None  #: the current segment's rover client
         self.frame = MissionFrame(spec.frame_origin, 0.0)
         self.media = MediaThread(self.out, self.frame)
+        self.frames: FrameStore | None = None  #: the camera frames kept for labelling (own thread)
 
     # -- time -----------------------------------------------------------------------------------------------
 
@@ -185,6 +187,8 @@ class RunWorker:
             await asyncio.sleep(0.3)
             await asyncio.to_thread(stop_url, self.spec.rover_url)
             self.media.close()
+            if self.frames is not None:
+                self.frames.close()
             if self.recorder is not None:
                 with contextlib.suppress(Exception):
                     self.recorder.close()
@@ -209,6 +213,7 @@ class RunWorker:
         self.frame.gps_sigma_m = cfg.localization.gps_sigma_m
         self.recorder = self.media.recorder = self._make_recorder(projector, cfg.localization.gps_sigma_m, targets)
         self.media.projector = projector
+        self.frames = store_for_run(spec, self.event)
         self.event("run_start", {"rover": spec.rover_id, "url": spec.rover_url, "scenario": spec.scenario})
         reached = 0
         final: tuple[str, str] | None = None
@@ -351,6 +356,8 @@ class RunWorker:
         if frames:
             self._last_live = now
         self.media.offer(t, info, st, frames)
+        if self.frames is not None:
+            self.frames.offer(t, info.frame.image)
 
     def _report_trajectory(self, nav: Navigator) -> None:
         """The segment's trajectory points not reported yet, in run time and the mission's ENU frame."""

@@ -1,5 +1,5 @@
 // History: past runs with their score breakdown, events and interventions; the .rrd download and the
-// embedded Rerun web viewer.
+// embedded Rerun web viewer. Ticked runs open side by side on the comparison page (#/compare?runs=…).
 
 import { config, downloadWithAuth, get } from "../api.js";
 import { EnuMap, missionCheckpoints } from "../map.js";
@@ -14,11 +14,18 @@ let selectedId = null;
 let visible = false;
 let pollTimer = 0;
 let detailSeq = 0;
+/** runs ticked for the comparison: id -> {mission_id, mission_name}, kept while the filter changes */
+const picked = new Map();
+const MAX_COMPARE = 6; // the server's cap (GET /api/runs/compare)
 
 export function init(appCtx) {
   app = appCtx;
   map = new EnuMap($("#hist-map"));
   $("#history-filter").addEventListener("change", () => refresh());
+  $("#history-compare").addEventListener("click", () => {
+    const ids = [...picked.keys()].sort((a, b) => a - b);
+    if (ids.length >= 2) window.location.hash = `#/compare?runs=${ids.join(",")}`;
+  });
   $("#history-refresh").addEventListener("click", () => {
     refresh();
     if (selectedId !== null) loadDetail(selectedId);
@@ -102,6 +109,17 @@ function renderList() {
             if (ev.key === "Enter") window.location.hash = `#/history/${r.id}`;
           },
         },
+        el(
+          "td",
+          { class: "pick", onclick: (ev) => ev.stopPropagation(), onkeydown: (ev) => ev.stopPropagation() },
+          el("input", {
+            type: "checkbox",
+            checked: picked.has(r.id),
+            "aria-label": `compare run ${r.id}`,
+            dataset: { testid: "history-pick", runId: r.id },
+            onchange: (ev) => togglePick(r, ev.currentTarget.checked),
+          }),
+        ),
         el("td", {}, r.id),
         el("td", {}, r.mission_name || `mission ${r.mission_id}`, el("div", { class: "muted small" }, `${r.strategy} · ${r.control}`)),
         el("td", {}, status),
@@ -114,6 +132,33 @@ function renderList() {
     );
   }
   $("#history-empty").hidden = runs.length > 0;
+  updateCompare();
+}
+
+function togglePick(r, on) {
+  if (on) picked.set(r.id, { mission_id: r.mission_id, mission_name: r.mission_name });
+  else picked.delete(r.id);
+  updateCompare();
+}
+
+/** Compare needs two to six runs; runs of different missions compare too, and the note says so. */
+function updateCompare() {
+  const btn = $("#history-compare");
+  const note = $("#history-compare-note");
+  const n = picked.size;
+  const missionIds = new Set([...picked.values()].map((p) => p.mission_id));
+  btn.disabled = n < 2 || n > MAX_COMPARE;
+  btn.textContent = n ? `Compare ${n}` : "Compare";
+  btn.dataset.count = String(n);
+  note.dataset.state = n > MAX_COMPARE ? "too-many" : missionIds.size > 1 ? "different-missions" : n ? "same-mission" : "";
+  note.textContent =
+    n > MAX_COMPARE
+      ? `at most ${MAX_COMPARE} runs`
+      : n === 1
+        ? "tick one more run"
+        : missionIds.size > 1
+          ? "different missions: compared anyway"
+          : "";
 }
 
 function select(id) {
@@ -166,6 +211,7 @@ function renderDetail(run, score, events, ivs, traj, mission, quiet) {
   $("#hist-actions").hidden = false;
   $("#hist-live").href = `#/runs/${run.id}`;
   $("#hist-live").textContent = run.active ? "Open live run" : "Open run page";
+  $("#hist-label").href = `#/label/${run.id}`;
   const rrd = $("#hist-rrd");
   rrd.href = `/api/runs/${run.id}/recording`;
   rrd.setAttribute("download", `run_${run.id}.rrd`);
