@@ -1,9 +1,10 @@
 """``genie eval planner``: path-selection accuracy per map family, every strategy on the same maps.
 
 Synthetic families come from the split's seeds (``--split dev`` to tune, ``--split test`` once for the
-report); real families are the real-frame set's ground masks seen from above with hand-labelled arms
-(``data/real_frames/bev_labels.json``), planned on the label itself and on a perception model's output;
-the authors' Stretch BEV joins with ``--stretch``, their own code with ``--authors-code``.
+report). On the dev split only (every real map was looked at while labelling it) the real families
+join: the real-frame set's ground masks seen from above with hand-labelled arms
+(``data/real_frames/bev_labels.json``), planned on the label itself and on a perception model's output,
+and the authors' Stretch BEV with ``--stretch``. Their own code joins with ``--authors-code``.
 """
 
 from __future__ import annotations
@@ -148,9 +149,12 @@ def run(args: argparse.Namespace) -> int:
     fams = args.map_families if args.map_families is not None else list(FAMILIES)
     t0 = time.perf_counter()
     families = {f: family_scenes(f, args.maps, args.split) for f in fams}
-    families.update(_real_families(args))
-    if args.stretch is not None:
-        families.update(_stretch_family(args.stretch))
+    if args.split == "dev":
+        families.update(_real_families(args))
+        if args.stretch is not None:
+            families.update(_stretch_family(args.stretch))
+    else:  # every real map was looked at while labelling it: they are development data
+        print("  test split: the real-frame and Stretch maps are development data and are left out")
     n = sum(len(v) for v in families.values())
     print(f"planning {n} scenes in {len(families)} families [{args.split}] with {', '.join(names)}")
     hits = run_planners(families, planners, progress=lambda f: print(f"  {f}: done"))
