@@ -11,6 +11,7 @@ median of per-map ratios), bank build time and the path-selection accuracy of ev
 
 from __future__ import annotations
 
+import os
 import tempfile
 import time
 from pathlib import Path
@@ -176,6 +177,8 @@ def run(
         }
     return {
         **authors_figures,
+        # these machines are shared: the load the figures were taken under (1, 5, 15 min means)
+        "load_average": list(os.getloadavg()) if hasattr(os, "getloadavg") else None,
         "maps": {
             "n": len(scenes),
             "seed": seed,

@@ -6,10 +6,9 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
-from genie.navigation.config import CheckpointConfig, NavigatorConfig
+from genie.navigation.config import CheckpointConfig, NavigatorConfig, navigator_planner
 from genie.navigation.control import ControlConfig
 from genie.navigation.types import Target
-from genie.planning import PlannerConfig
 from genie.viz.recording import RecordingConfig
 from missions import Mission
 
@@ -47,7 +46,7 @@ class RunOptions:
         mission's checkpoint radius, the lamp, then the overrides."""
         cfg = NavigatorConfig(
             control=ControlConfig(mode=self.control),  # type: ignore[arg-type]
-            planner=PlannerConfig(strategy=self.strategy),
+            planner=navigator_planner(self.strategy),
             time_limit_s=time_limit_s,
             checkpoints=CheckpointConfig(radius_m=mission.radius_m),
             lamp=lamp,

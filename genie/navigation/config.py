@@ -25,6 +25,14 @@ from genie.perception.wall_cue import WallCueConfig
 from genie.planning import PlannerConfig
 
 
+def navigator_planner(strategy: str = "fusion") -> PlannerConfig:
+    """The BEV planner as the navigator runs it. A far dead end stays a plan here, its branches flagged
+    ``dead_end``: the navigator answers ``no_path`` by creeping and then recovering, and with the planner's
+    own default (a far dead end is ``no_path``) park_dead_end went from 4/4 in 595 s to 3/4 at the time
+    limit (one lock-step run each); the robot learns the dead end by reaching it, as before."""
+    return PlannerConfig(strategy=strategy, dead_end_is_no_path=False)  # type: ignore[arg-type]
+
+
 @dataclass(frozen=True)
 class GuardConfig:
     """The collision guard: a box in front of the footprint that must mostly read traversable."""
@@ -170,7 +178,7 @@ class RecoveryConfig:
 @dataclass(frozen=True)
 class NavigatorConfig:
     control: ControlConfig = field(default_factory=ControlConfig)  #: the controller: mode, speeds, gains
-    planner: PlannerConfig = field(default_factory=PlannerConfig)  #: the BEV planner: bank, strategy, weights
+    planner: PlannerConfig = field(default_factory=lambda: navigator_planner())  #: the BEV planner
     recovery: RecoveryConfig = field(default_factory=RecoveryConfig)  #: stuck detection and behaviours
     localization: LocalizationConfig = field(default_factory=LocalizationConfig)  #: the EKF's noise model
     route: RouteConfig = field(default_factory=RouteConfig)  #: the route over the remembered map
