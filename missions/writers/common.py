@@ -8,7 +8,7 @@ from missions.model import Mission, MissionCheckpoint
 
 #: characters XML 1.0 cannot hold at all (not even escaped) and line breaks a one-line field cannot hold
 _XML_INVALID = re.compile("[\x00-\x08\x0b\x0c\x0e-\x1f\ufffe\uffff]")
-_LINE_BREAKS = re.compile(r"[\r\n\u2028\u2029\x85\x0b\x0c]+")
+_LINE_BREAKS = re.compile(r"[\r\n\u2028\u2029\x85\x0b\x0c\x1c\x1d\x1e]+")
 
 
 def number(value: float) -> str:

@@ -35,6 +35,19 @@ def write_yaml(mission: Mission) -> str:
             item["radius_m"] = cp.radius_m
         cps.append(item)
     data["checkpoints"] = cps
-    # safe_dump quotes any string that would read back as another type, and writes floats with repr
-    body = yaml.safe_dump(data, sort_keys=False, allow_unicode=True, default_flow_style=None, width=1000)
+    # safe_dump quotes any string that would read back as another type, and writes floats with repr. Written
+    # raw, the characters YAML counts as line breaks (NEL, LS, PS) fold to spaces when read back: with any of
+    # them in a name, every non-ASCII character is written as an escape instead
+    raw_ok = not any(ch in str(v) for v in _strings(data) for ch in "\x85\u2028\u2029")
+    body = yaml.safe_dump(data, sort_keys=False, allow_unicode=raw_ok, default_flow_style=None, width=1000)
     return "# GeNIE mission (native YAML, missions/examples/README.md)\n" + body
+
+
+def _strings(value: object) -> list[str]:
+    if isinstance(value, str):
+        return [value]
+    if isinstance(value, dict):
+        return [s for k, v in value.items() for s in (*_strings(k), *_strings(v))]
+    if isinstance(value, list | tuple):
+        return [s for v in value for s in _strings(v)]
+    return []

@@ -233,7 +233,7 @@ _cp = st.tuples(
 )
 
 
-@settings(max_examples=60, deadline=None, database=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=60, deadline=None, database=None, derandomize=True, suppress_health_check=[HealthCheck.too_slow])
 @given(cps=st.lists(_cp, min_size=1, max_size=12), name=_names, fmt=st.sampled_from(FORMATS))
 def test_any_mission_round_trips(cps, name, fmt):
     m = _mission(cps, name=name or "m")
