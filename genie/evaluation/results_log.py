@@ -107,7 +107,7 @@ class ResultsLog:
 
     def append(self, entry: dict[str, Any]) -> None:
         """Write one entry as one line in a single append, and fsync it before returning."""
-        data = (json.dumps(entry, default=_json_default) + "\n").encode()
+        data = (json.dumps(entry, default=json_default) + "\n").encode()
         created = not self.path.exists()
         self.path.parent.mkdir(parents=True, exist_ok=True)
         fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
@@ -151,7 +151,8 @@ def _fsync_dir(folder: Path) -> None:
         os.close(fd)
 
 
-def _json_default(o: Any) -> Any:
+def json_default(o: Any) -> Any:
+    """JSON for what run records hold besides plain types: numpy scalars and arrays, anything else as text."""
     if isinstance(o, np.generic):
         return o.item()
     if isinstance(o, np.ndarray):

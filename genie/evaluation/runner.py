@@ -19,10 +19,10 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import httpx
-import numpy as np
 
 from genie.evaluation.cores import leave_a_core
 from genie.evaluation.options import RunOptions, mission_targets
+from genie.evaluation.results_log import json_default
 from genie.evaluation.signal_stop import SignalStop, confirm_stop
 from genie.geometry.robots import get_profile
 from genie.navigation import CycleInfo, Navigator, RunResult
@@ -219,15 +219,7 @@ def _write_record(record: dict[str, Any], out: Path, recorder: Any) -> None:
     if recorder is not None and getattr(recorder, "path", None):
         record["files"]["rrd"] = str(recorder.path)
     record["files"]["record"] = str(out / "run.json")
-    (out / "run.json").write_text(json.dumps(record, indent=1, default=_json_default))
-
-
-def _json_default(o: Any) -> Any:
-    if isinstance(o, np.generic):
-        return o.item()
-    if isinstance(o, np.ndarray):
-        return o.tolist()
-    return str(o)
+    (out / "run.json").write_text(json.dumps(record, indent=1, default=json_default))
 
 
 def run_mission(
