@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from genie.bootstrap import bootstrap_interval
+
 LEVEL = 0.95
 BOOTSTRAP_SAMPLES = 2000
 BOOTSTRAP_SEED = 0
@@ -40,10 +42,8 @@ def bootstrap_mean(
     mean = float(x.mean())
     if len(x) == 1:
         return {"mean": mean, "lo": mean, "hi": mean, "n": 1}
-    rng = np.random.default_rng(seed)
-    means = x[rng.integers(0, len(x), (samples, len(x)))].mean(axis=1)
-    lo, hi = np.quantile(means, [(1 - level) / 2, (1 + level) / 2])
-    return {"mean": mean, "lo": float(lo), "hi": float(hi), "n": len(x)}
+    lo, hi = bootstrap_interval(x, n=samples, seed=seed, level=level)
+    return {"mean": mean, "lo": lo, "hi": hi, "n": len(x)}
 
 
 def verdict(interval: dict[str, Any]) -> str:

@@ -17,6 +17,7 @@ from typing import Any
 import cv2
 import numpy as np
 
+from genie.bootstrap import bootstrap_interval
 from genie.geometry.grid import GridSpec
 from genie.perception.base import TraversabilityModel
 from genie.perception.data import TAGS, Sample, read_ignore, read_mask, read_rgb
@@ -25,17 +26,6 @@ from genie.perception.metrics import intersection_union, mean_iou, pooled_iou
 
 #: the BEV grid the navigator plans on (8 m × 8 m at 6.7 cm), unless the caller gives another
 DEFAULT_BEV = GridSpec(120, 120, 8.0 / 120)
-
-
-def bootstrap_interval(values: Sequence[float], n: int = 2000, seed: int = 0) -> tuple[float, float]:
-    """95 % percentile-bootstrap interval of the mean (a single value gives a point)."""
-    v = np.asarray(values, np.float64)
-    if v.size == 0:
-        return (float("nan"), float("nan"))
-    rng = np.random.default_rng(seed)
-    means = v[rng.integers(0, v.size, size=(n, v.size))].mean(axis=1)
-    lo, hi = np.percentile(means, [2.5, 97.5])
-    return (float(lo), float(hi))
 
 
 def _score(pred: np.ndarray, gt: np.ndarray, scored: np.ndarray | None) -> dict[str, float | int]:

@@ -9,13 +9,13 @@ paired bootstrap interval — a difference whose interval excludes 0 is a result
 from __future__ import annotations
 
 import json
-import math
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
 import numpy as np
 
+from genie.bootstrap import bootstrap_interval
 from genie.planning.scenes.scene import SyntheticScene
 
 
@@ -33,13 +33,7 @@ def judge(scene: SyntheticScene, status: str, path_xy_m: np.ndarray | None) -> b
 
 def bootstrap_mean(values: np.ndarray, n: int = 4000, seed: int = 0) -> tuple[float, float]:
     """95 % percentile-bootstrap interval of the mean (paired differences included: pass the differences)."""
-    v = np.asarray(values, np.float64)
-    if v.size == 0:
-        return (math.nan, math.nan)
-    rng = np.random.default_rng(seed)
-    means = v[rng.integers(0, v.size, size=(n, v.size))].mean(axis=1)
-    lo, hi = np.percentile(means, [2.5, 97.5])
-    return (float(lo), float(hi))
+    return bootstrap_interval(values, n=n, seed=seed)
 
 
 def run_planners(
