@@ -22,17 +22,11 @@ from genie.bench.stats import summary, time_ms
 from genie.geometry.grid import GridSpec
 from genie.planning import STRATEGIES, Planner, PlannerConfig
 from genie.planning.bank import assemble_bank, build_bank, generate_paths
+from genie.planning.evaluate import judge
 from genie.planning.reference import ReferencePlanner, build_reference_bank
 from genie.planning.scenes import SyntheticScene, dead_end, evaluation_set
 
 AUTHORS_BANK_SIZE = 277
-
-
-def scene_correct(scene: SyntheticScene, status: str, path_xy_m) -> bool:
-    """The evaluation's verdict (:func:`genie.planning.evaluate.judge`)."""
-    from genie.planning.evaluate import judge
-
-    return judge(scene, status, path_xy_m)
 
 
 def authors_size_planner(grid: GridSpec) -> Planner:
@@ -142,7 +136,7 @@ def run(
         hits = []
         for s in scenes:
             pl = p.plan(s.traversability, s.goal_xy_m, s.resolution_m)
-            hits.append(scene_correct(s, pl.status, pl.path_xy_m))
+            hits.append(judge(s, pl.status, pl.path_xy_m))
         hits = np.array(hits)
         accuracy[name] = float(hits.mean())
         by_kind[name] = {k: float(hits[np.array([s.kind == k for s in scenes])].mean()) for k in kinds}

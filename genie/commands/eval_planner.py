@@ -103,11 +103,13 @@ def _real_families(args: argparse.Namespace) -> dict[str, list]:
 def _stretch_family(path: Path) -> dict[str, list]:
     """The authors' one real BEV (Stretch robot, 3 cm cells): the goal 3 m ahead, any drivable way right
     (the map has no second route to label)."""
-    from genie.planning.scenes.scene import NOT_DRIVABLE, TRUNK, SyntheticScene
+    from genie.geometry.grid import GridSpec
+    from genie.planning.scenes.real_frames import FrameLabel, arm_raster
+    from genie.planning.scenes.scene import SyntheticScene
 
     raw = np.load(path).astype(np.float32)
     trav = np.where(raw < -0.5, np.nan, raw).astype(np.float32)
-    arms = np.where(np.nan_to_num(trav, nan=1.0) >= 0.5, TRUNK, NOT_DRIVABLE).astype(np.int16)
+    arms = arm_raster(FrameLabel("stretch", "corridor", (), ()), trav, GridSpec.for_shape(trav.shape, 0.03))
     scenes = []
     for k, bearing in enumerate((-30.0, 0.0, 30.0)):
         b = math.radians(bearing)
