@@ -20,7 +20,7 @@ class CostMaps:
     observed: np.ndarray  #: (H, W) bool, cells with a traversability value
     footprint_cost: np.ndarray  #: (H, W) float32 mean of exp(alpha·cost) over the footprint at each cell
     blocked_fraction: np.ndarray  #: (H, W) float32 share of obstacle cells in the rejection footprint
-    obstacle: np.ndarray  #: (H, W) bool, cells with cost >= obstacle_cost (before smoothing, by default)
+    obstacle: np.ndarray  #: (H, W) bool, cells with (smoothed) cost >= obstacle_cost
     blocked: np.ndarray  #: (H, W) bool, a rejection footprint centred here has too many obstacle cells
     footprint_cells: int  #: side of the square cost footprint in cells (odd)
     resolution_m: float
@@ -73,10 +73,7 @@ def build_cost_maps(traversability: np.ndarray, resolution_m: float, config: Pla
     # outside the window (e.g. behind the robot) nothing is known: pad with the prior
     padded = cv2.copyMakeBorder(cost, pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=config.unknown_cost)
     exp_cost = cv2.exp(padded * np.float32(config.cost_alpha))
-    prior_blocked = float(config.unknown_cost >= config.obstacle_cost)
-    blocked = cv2.copyMakeBorder(
-        obstacle.astype(np.float32), pad, pad, pad, pad, cv2.BORDER_CONSTANT, value=prior_blocked
-    )
+    blocked = (padded >= config.obstacle_cost).astype(np.float32)
     fp_cost = cv2.boxFilter(exp_cost, -1, (f, f), normalize=True, borderType=cv2.BORDER_REPLICATE)
     fp_blocked = cv2.boxFilter(blocked, -1, (fr, fr), normalize=True, borderType=cv2.BORDER_REPLICATE)
     crop = (slice(pad, pad + cost.shape[0]), slice(pad, pad + cost.shape[1]))

@@ -126,7 +126,7 @@ class Planner:
         """Reject and cost every bank path; returns (maps, scores, narrow).
 
         When nothing passes the rejection footprint, the bank is scored again with ``narrow_footprint_m`` (the
-        robot's width plus a margin) to ask whether the robot itself would fit through; those maps and
+        robot's width, nearly no margin) to ask whether the robot itself would fit through; those maps and
         scores are used only if some path survives them, and ``narrow`` says so.
         """
         cfg = self.config
