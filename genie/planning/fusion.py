@@ -1,8 +1,8 @@
 """Path fusion: cluster the surviving paths, merge clusters that are one route, fuse each into a path.
 
-k-means runs for every k at once (one batched Lloyd iteration for k = 2..K) and silhouettes come
-from the bank's precomputed pairwise distances: scikit-learn's KMeans + silhouette_score cost ~50 ms
-per cycle here, this costs well under one. The tests check both against scikit-learn.
+k-means runs for every k = 2..K in one compiled call (:mod:`genie.planning.kernels`) and silhouettes
+come from the bank's precomputed pairwise distances: scikit-learn's KMeans + silhouette_score cost
+~50 ms per cycle here, this costs a fraction of one. The tests check both against scikit-learn.
 """
 
 from __future__ import annotations
@@ -10,6 +10,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from genie.planning import kernels
 
 
 @dataclass(frozen=True)
@@ -21,15 +23,10 @@ class Clustering:
 
 
 def farthest_first(features: np.ndarray, distances: np.ndarray, k: int) -> np.ndarray:
-    """Deterministic maximin seeds: the path farthest from the mean, then farthest from all chosen."""
-    first = int(np.argmax(((features - features.mean(axis=0)) ** 2).sum(axis=1)))
-    chosen = [first]
-    mind = distances[first].copy()
-    for _ in range(1, k):
-        nxt = int(np.argmax(mind))
-        chosen.append(nxt)
-        mind = np.minimum(mind, distances[nxt])
-    return np.asarray(chosen)
+    """Deterministic k-means seeds: the path farthest from the mean, then farthest from all chosen."""
+    features = np.ascontiguousarray(features, dtype=np.float64)
+    return kernels.farthest_first(features, np.ascontiguousarray(distances, dtype=np.float64),
+                                  np.arange(features.shape[0]), int(k))  # fmt: skip
 
 
 def kmeans_pp_seeds(distances: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
@@ -47,61 +44,18 @@ def kmeans_pp_seeds(distances: np.ndarray, k: int, rng: np.random.Generator) -> 
 
 def batched_kmeans(features: np.ndarray, seeds: list[np.ndarray], iterations: int) -> tuple[np.ndarray, np.ndarray]:
     """Lloyd's algorithm for several runs at once (run i starts from the centres ``seeds[i]``, so it has
-    k = len(seeds[i])). Returns labels (runs, n) and inertia (runs,). Unused centre slots are masked out.
-    """
-    n, dims = features.shape
-    runs = len(seeds)
-    ks = np.array([len(s) for s in seeds])
-    kmax = int(ks.max())
-    # every run's centres side by side, (runs · kmax, dims): each Lloyd step is two plain 2-D products
-    centres = np.zeros((runs * kmax, dims))
+    k = len(seeds[i])). Returns labels (runs, n) and inertia (runs,)."""
+    features = np.ascontiguousarray(features, dtype=np.float64)
+    ks = np.array([len(s) for s in seeds], dtype=np.int64)
+    centres = np.zeros((len(seeds), int(ks.max()), features.shape[1]))
     for i, s in enumerate(seeds):
-        centres[i * kmax : i * kmax + len(s)] = features[s]
-    active = (np.arange(kmax)[None, :] < ks[:, None]).ravel()
-    xsq = (features**2).sum(axis=1)
-    slots = np.arange(runs * kmax).reshape(runs, kmax)[None, :, :]
-    labels = np.full((n, runs), -1)
-    for _ in range(iterations):
-        new = _squared_distances(features, xsq, centres, active).reshape(n, runs, kmax).argmin(axis=2)
-        if np.array_equal(new, labels):
-            break
-        labels = new
-        onehot = (labels[:, :, None] + slots[:, :, :1] == slots).reshape(n, -1).astype(features.dtype)
-        counts = onehot.sum(axis=0)
-        sums = onehot.T @ features
-        centres = np.where(counts[:, None] > 0, sums / np.maximum(counts, 1)[:, None], centres)
-    d2 = _squared_distances(features, xsq, centres, active).reshape(n, runs, kmax)
-    inertia = np.maximum(np.take_along_axis(d2, labels[:, :, None], axis=2)[:, :, 0], 0).sum(axis=0)
-    return labels.T.copy(), inertia
-
-
-def _squared_distances(features: np.ndarray, xsq: np.ndarray, centres: np.ndarray, active: np.ndarray) -> np.ndarray:
-    """(n, runs · kmax) squared distance of every point to every centre slot; inf for unused slots."""
-    csq = np.where(active, (centres**2).sum(axis=1), np.inf)
-    d2 = features @ centres.T
-    d2 *= -2.0
-    d2 += xsq[:, None]
-    d2 += csq[None, :]
-    return d2
+        centres[i, : len(s)] = features[s]
+    return kernels.lloyd(features, centres, ks, int(iterations))
 
 
 def silhouette(distances: np.ndarray, labels: np.ndarray) -> float:
     """Mean silhouette coefficient from a precomputed distance matrix (scikit-learn's definition)."""
-    k = int(labels.max()) + 1
-    if k < 2:
-        return -1.0
-    onehot = (labels[:, None] == np.arange(k)[None, :]).astype(np.float64)
-    counts = onehot.sum(axis=0)
-    if (counts > 0).sum() < 2:
-        return -1.0
-    sums = distances @ onehot  # (n, k) total distance to each cluster
-    own = counts[labels]
-    a = sums[np.arange(labels.size), labels] / np.maximum(own - 1, 1)
-    mean_other = np.where(counts[None, :] > 0, sums / np.maximum(counts, 1)[None, :], np.inf)
-    mean_other[np.arange(labels.size), labels] = np.inf
-    b = mean_other.min(axis=1)
-    s = np.where(own > 1, (b - a) / np.maximum(np.maximum(a, b), 1e-12), 0.0)
-    return float(s.mean())
+    return float(kernels.silhouette(np.ascontiguousarray(distances, dtype=np.float64), labels.astype(np.int64)))
 
 
 def cluster_paths(
@@ -198,13 +152,3 @@ def merge_clusters(headings_rad: np.ndarray, threshold_rad: float, separated: np
         means = means[keep]
         del groups[j]
     return groups
-
-
-def weighted_mean_path(paths: np.ndarray, costs: np.ndarray) -> np.ndarray:
-    """Inverse-cost weighted mean of paths (P points each): cheaper paths weigh more.
-
-    The authors' weights grew with cost (defect 2), pulling the fused path toward the worst paths.
-    """
-    w = 1.0 / np.maximum(costs, 1e-9)
-    w = w / w.sum()
-    return np.einsum("n,npd->pd", w, paths)

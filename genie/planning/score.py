@@ -1,4 +1,4 @@
-"""Scoring the whole bank on one map: rejection, cut points and costs, with one gather per map."""
+"""Scoring the whole bank on one map: rejection, cut points and costs, in one pass over the paths."""
 
 from __future__ import annotations
 
@@ -7,6 +7,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from genie.planning import kernels
 from genie.planning.bank import PathBank, bearing_rad
 from genie.planning.config import PlannerConfig
 from genie.planning.cost import CostMaps
@@ -21,7 +22,7 @@ class PathScores:
 
 
 def score_bank(bank: PathBank, maps: CostMaps, cfg: PlannerConfig) -> PathScores:
-    """Cost of every bank path with one gather per map: no loop over paths or points.
+    """Cost of every bank path in one compiled pass (:func:`kernels.score_paths`).
 
     Each path is cut at its first blocked point; the cut part costs the maximum (e^alpha a point),
     so a path that runs free to the window's edge always beats one that stops early.
@@ -29,15 +30,17 @@ def score_bank(bank: PathBank, maps: CostMaps, cfg: PlannerConfig) -> PathScores
     n_points = bank.cells.shape[1]
     # the robot already stands on its first centimetres: only where a path goes can block it
     # (those points gather the extra, never-blocked cell appended at the end)
-    blocked = np.append(maps.blocked.ravel(), False)[bank.cells_beyond(cfg.start_clearance_m)]
-    first = blocked.argmax(axis=1)
+    blocked = np.append(maps.blocked.ravel(), False)
+    free, costs = kernels.score_paths(
+        blocked,
+        bank.cells_beyond(cfg.start_clearance_m),
+        maps.footprint_cost.ravel(),
+        bank.cells,
+        math.ceil(cfg.min_free_fraction * n_points),
+        math.exp(cfg.cost_alpha),
+    )
+    kept = np.flatnonzero(np.isfinite(costs))
     rows = np.arange(bank.size)
-    free = np.where(blocked[rows, first], first, n_points)
-    keep = free >= math.ceil(cfg.min_free_fraction * n_points)
-    kept = np.flatnonzero(keep)  # costs only for the paths that survive (few at a junction)
-    cum = np.cumsum(maps.footprint_cost.ravel()[bank.cells[kept]], axis=1, dtype=np.float64)
-    costs = np.full(bank.size, np.inf)
-    costs[kept] = cum[np.arange(kept.size), free[kept] - 1] + (n_points - free[kept]) * math.exp(cfg.cost_alpha)
     end = np.maximum(free - 1, 1)
     start = np.rint(cfg.heading_from_fraction * end).astype(np.int64)
     d = bank.paths_xy_m[rows, end] - bank.paths_xy_m[rows, np.minimum(start, end - 1)]

@@ -9,11 +9,11 @@ import numpy as np
 import pytest
 
 from genie.geometry.grid import GridSpec
-from genie.planning import Planner, PlannerConfig
+from genie.planning import Planner, PlannerConfig, kernels
 from genie.planning import bank as bank_module
 from genie.planning.bank import bearing_rad
 from genie.planning.cost import build_cost_maps, fill_unknown, footprint_cells
-from genie.planning.fusion import merge_clusters, weighted_mean_path
+from genie.planning.fusion import merge_clusters
 from tests.maps import GRID, blank, box, corridor, draw, far_goal, y_junction
 
 RES = GRID.resolution_m
@@ -227,10 +227,17 @@ def test_defect1_an_obstacle_between_clusters_blocks_the_merge():
 
 
 def test_defect2_top_k_weights_favour_cheap_paths():
-    a = np.zeros((5, 2))
-    b = np.ones((5, 2))
-    fused = weighted_mean_path(np.stack([a, b]), np.array([100.0, 300.0]))
-    assert np.allclose(fused, 0.25)  # weights 3:1 toward the cheaper path
+    # two straight paths 0 and 3 cells right of the centre column on an open 20 × 20 map
+    paths = np.zeros((2, 5, 2))
+    paths[:, :, 1] = np.arange(5)[None, :] * 0.1
+    paths[1, :, 0] = 0.3
+    cells = np.stack([(19 - np.arange(5)) * 20 + 10, (19 - np.arange(5)) * 20 + 13])
+    fused, ok, _, best, _ = kernels.fuse_members(
+        np.array([0, 1]), np.array([100.0, 300.0]), np.array([5, 5]), np.zeros(2), paths, cells,
+        np.zeros(400, bool), np.ones(400, np.float32), np.ones(400, bool), 20, 20, 0.1, 0.0, 0, 12, math.e,
+    )  # fmt: skip
+    assert ok and best == 0
+    assert np.allclose(fused[:, 0], 0.075)  # weights 3:1 toward the cheaper path
 
 
 def test_defect3_no_returned_path_crosses_an_obstacle(planner):

@@ -1,0 +1,394 @@
+"""The planner's inner loops, compiled with numba.
+
+A plan is a few hundred small array operations (k-means on ~256 paths, a silhouette per k, a gap test
+per cluster pair, a cost per path); in numpy each is a call of a few microseconds on an array too small
+to amortise it, so the calls, not the arithmetic, were most of a plan's time. Each kernel here is one
+loop nest that does what a chain of those calls did, with the same definitions (nearest-centre ties go
+to the lower index, empty clusters keep their centre, a path is cut at its first blocked point).
+
+Signatures are given, so the kernels compile when this module is first imported and load from numba's
+on-disk cache after that: no plan, in a test or on the robot, waits for a compiler.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+_OPTS = dict(cache=True, nogil=True, fastmath=False, boundscheck=False)
+
+
+@njit("Tuple((i8[:], f8[:]))(b1[:], i8[:, :], f4[:], i8[:, :], i8, f8)", **_OPTS)
+def score_paths(
+    blocked_ext: np.ndarray,
+    cells_beyond: np.ndarray,
+    footprint_cost: np.ndarray,
+    cells: np.ndarray,
+    min_free: int,
+    cut_cost: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """(free, costs) of every path: ``free`` = points before the first blocked one; ``costs`` = the sum of
+    the footprint cost over those (float64, in order) + ``cut_cost`` per cut point, inf below ``min_free``.
+
+    ``blocked_ext`` is the flat blocked map with one never-blocked cell appended, which ``cells_beyond``
+    points to for the points the robot already stands on.
+    """
+    n, p = cells.shape
+    free = np.empty(n, np.int64)
+    costs = np.empty(n, np.float64)
+    for i in range(n):
+        f = p
+        for j in range(p):
+            if blocked_ext[cells_beyond[i, j]]:
+                f = j
+                break
+        free[i] = f
+        if f < min_free:
+            costs[i] = np.inf
+            continue
+        s = 0.0
+        for j in range(f):
+            s += np.float64(footprint_cost[cells[i, j]])
+        costs[i] = s + (p - f) * cut_cost
+    return free, costs
+
+
+@njit("Tuple((i8[:, :], f8[:]))(f8[:, :], f8[:, :, :], i8[:], i8)", **_OPTS)
+def lloyd(features: np.ndarray, centres0: np.ndarray, ks: np.ndarray, iterations: int) -> tuple[np.ndarray, np.ndarray]:
+    """Lloyd's k-means for several runs; run r starts from ``centres0[r, :ks[r]]``.
+
+    Returns labels (runs, n) and inertia (runs,). A run stops once its labels repeat (its centres are then
+    a fixed point, so more iterations would change nothing).
+    """
+    n, dims = features.shape
+    runs = ks.size
+    labels = np.empty((runs, n), np.int64)
+    inertia = np.zeros(runs)
+    for r in range(runs):
+        k = ks[r]
+        centres = centres0[r, :k].copy()
+        lab = np.full(n, -1, np.int64)
+        sums = np.empty((k, dims))
+        counts = np.empty(k, np.int64)
+        for _ in range(iterations):
+            changed = False
+            for i in range(n):
+                best, best_d = 0, np.inf
+                for c in range(k):
+                    d = 0.0
+                    for t in range(dims):
+                        e = features[i, t] - centres[c, t]
+                        d += e * e
+                    if d < best_d:
+                        best, best_d = c, d
+                if lab[i] != best:
+                    lab[i] = best
+                    changed = True
+            if not changed:
+                break
+            sums[:] = 0.0
+            counts[:] = 0
+            for i in range(n):
+                c = lab[i]
+                counts[c] += 1
+                for t in range(dims):
+                    sums[c, t] += features[i, t]
+            for c in range(k):
+                if counts[c] > 0:
+                    for t in range(dims):
+                        centres[c, t] = sums[c, t] / counts[c]
+        total = 0.0
+        for i in range(n):
+            c = lab[i]
+            for t in range(dims):
+                e = features[i, t] - centres[c, t]
+                total += e * e
+        labels[r] = lab
+        inertia[r] = total
+    return labels, inertia
+
+
+@njit("f8(f8[:, :], i8[:])", **_OPTS)
+def silhouette(distances: np.ndarray, labels: np.ndarray) -> float:
+    """Mean silhouette coefficient from a precomputed distance matrix (scikit-learn's definition:
+    a point alone in its cluster scores 0); -1 when fewer than two clusters are used."""
+    n = labels.size
+    k = 0
+    for i in range(n):
+        k = max(k, labels[i] + 1)
+    counts = np.zeros(k, np.int64)
+    for i in range(n):
+        counts[labels[i]] += 1
+    used = 0
+    for c in range(k):
+        if counts[c] > 0:
+            used += 1
+    if used < 2:
+        return -1.0
+    sums = np.empty(k)
+    total = 0.0
+    for i in range(n):
+        sums[:] = 0.0
+        for j in range(n):
+            sums[labels[j]] += distances[i, j]
+        own = labels[i]
+        if counts[own] <= 1:
+            continue
+        a = sums[own] / (counts[own] - 1)
+        b = np.inf
+        for c in range(k):
+            if c != own and counts[c] > 0:
+                b = min(b, sums[c] / counts[c])
+        total += (b - a) / max(max(a, b), 1e-12)
+    return total / n
+
+
+@njit("b1[:](f8[:, :], f8[:, :], b1[:, :])", **_OPTS)
+def segments_hit(a: np.ndarray, b: np.ndarray, obstacle: np.ndarray) -> np.ndarray:
+    """For each segment a[i] → b[i] (fractional row, col): does it cross an obstacle cell? Sampled about
+    once per cell it spans (its own count per segment), ends included, each sample rounded to a cell and
+    clipped to the map."""
+    rows, cols = obstacle.shape
+    m = a.shape[0]
+    out = np.zeros(m, np.bool_)
+    for i in range(m):
+        n = int(math.ceil(max(abs(a[i, 0] - b[i, 0]), abs(a[i, 1] - b[i, 1])))) + 2
+        for s in range(n):
+            t = s / (n - 1)
+            r = int(np.rint(a[i, 0] * (1 - t) + b[i, 0] * t))
+            c = int(np.rint(a[i, 1] * (1 - t) + b[i, 1] * t))
+            r = min(max(r, 0), rows - 1)
+            c = min(max(c, 0), cols - 1)
+            if obstacle[r, c]:
+                out[i] = True
+                break
+    return out
+
+
+@njit(
+    "Tuple((f8[:, :], b1, f8, i8, f8))(i8[:], f8[:], i8[:], f8[:], f8[:, :, :], i8[:, :], b1[:], f4[:], b1[:], "
+    "i8, i8, f8, f8, i8, i8, f8)",
+    **_OPTS,
+)
+def fuse_members(
+    members: np.ndarray,
+    costs: np.ndarray,
+    free: np.ndarray,
+    misalign: np.ndarray,
+    paths_xy_m: np.ndarray,
+    bank_cells: np.ndarray,
+    blocked: np.ndarray,
+    footprint_cost: np.ndarray,
+    observed: np.ndarray,
+    rows: int,
+    cols: int,
+    resolution_m: float,
+    goal_weight: float,
+    reach_slack: int,
+    top_k: int,
+    cut_cost: float,
+) -> tuple[np.ndarray, bool, float, int, float]:
+    """A branch's path from its member paths: (path, fused, cost, best, observed share of the path).
+
+    Members are ranked by cost × (1 + goal_weight · misalignment); the best ``top_k`` of those that run
+    nearly as far as the best (within ``reach_slack`` points) are averaged with inverse-cost weights over
+    their common free part. The mean is kept only when it lies on the grid, meets no blocked cell and
+    costs no more than the dearest path in it; otherwise the best single path (its free part) is used.
+    """
+    m = members.size
+    rank = np.empty(m)
+    for i in range(m):
+        rank[i] = costs[members[i]] * (1.0 + goal_weight * misalign[members[i]])
+    order = members[np.argsort(rank, kind="mergesort")]
+    best = order[0]
+    top = np.empty(min(top_k, m), np.int64)
+    nt = 0
+    for i in range(m):
+        if nt == top.size:
+            break
+        if free[order[i]] >= free[best] - reach_slack:
+            top[nt] = order[i]
+            nt += 1
+    top = top[:nt]
+    n = free[top[0]]
+    wsum = 0.0
+    dearest = -np.inf
+    for i in range(nt):
+        n = min(n, free[top[i]])
+        wsum += 1.0 / max(costs[top[i]], 1e-9)
+        dearest = max(dearest, costs[top[i]])
+    fused = np.zeros((n, 2))
+    for i in range(nt):
+        w = (1.0 / max(costs[top[i]], 1e-9)) / wsum
+        for j in range(n):
+            fused[j, 0] += w * paths_xy_m[top[i], j, 0]
+            fused[j, 1] += w * paths_xy_m[top[i], j, 1]
+    cells = np.empty(n, np.int64)
+    inside = True
+    for j in range(n):
+        r = int(np.rint((rows - 1) - fused[j, 1] / resolution_m))
+        c = int(np.rint(cols // 2 + fused[j, 0] / resolution_m))
+        if r < 0 or r >= rows or c < 0 or c >= cols:
+            inside = False
+            break
+        cells[j] = r * cols + c
+    ok = False
+    cost = np.inf
+    if inside and nt > 1:
+        safe = True
+        s = 0.0
+        for j in range(n):
+            if blocked[cells[j]]:
+                safe = False
+            s += np.float64(footprint_cost[cells[j]])
+        cost = s + (bank_cells.shape[1] - n) * cut_cost
+        ok = safe and cost <= dearest
+    if not ok:
+        n = free[best]
+        fused = paths_xy_m[best, :n].copy()
+        cells = bank_cells[best, :n].copy()
+        cost = costs[best]
+    seen = 0
+    for j in range(n):
+        if observed[cells[j]]:
+            seen += 1
+    return fused, ok, cost, best, seen / n
+
+
+@njit(cache=True, nogil=True)
+def _point_at(path: np.ndarray, n: int, fraction: float) -> tuple[float, float]:
+    """The point at ``fraction`` of the first ``n`` points' index range (paths are sampled at equal arc
+    length, so this is a fraction of their length), linearly interpolated."""
+    u = fraction * (n - 1)
+    lo = int(math.floor(u))
+    hi = min(lo + 1, n - 1)
+    w = u - lo
+    return path[lo, 0] * (1 - w) + path[hi, 0] * w, path[lo, 1] * (1 - w) + path[hi, 1] * w
+
+
+@njit(cache=True, nogil=True)
+def _separated(
+    a: np.ndarray, na: int, b: np.ndarray, nb: int, fractions: np.ndarray, obstacle: np.ndarray, res: float
+) -> bool:
+    rows, cols = obstacle.shape
+    ends = np.empty((fractions.size, 2))
+    starts = np.empty((fractions.size, 2))
+    for f in range(fractions.size):
+        ax, ay = _point_at(a, na, fractions[f])
+        bx, by = _point_at(b, nb, fractions[f])
+        starts[f, 0], starts[f, 1] = (rows - 1) - ay / res, cols // 2 + ax / res
+        ends[f, 0], ends[f, 1] = (rows - 1) - by / res, cols // 2 + bx / res
+    return segments_hit(starts, ends, obstacle).any()
+
+
+@njit("b1(f8[:, :], f8[:, :], f8[:], b1[:, :], f8)", **_OPTS)
+def paths_separated(a: np.ndarray, b: np.ndarray, fractions: np.ndarray, obstacle: np.ndarray, res: float) -> bool:
+    """Does an obstacle lie between two paths? Tested on the segments that join their points at the same
+    fractions of their length (metres in, the map's cells inside)."""
+    return _separated(a, a.shape[0], b, b.shape[0], fractions, obstacle, res)
+
+
+@njit("i8[:](f8[:, :], f8[:, :], i8[:], i8)", **_OPTS)
+def farthest_first(features: np.ndarray, distances: np.ndarray, idx: np.ndarray, k: int) -> np.ndarray:
+    """Farthest-first seeds among the rows ``idx`` (positions into ``idx``): the point farthest from their
+    mean, then each time the point farthest from every seed chosen so far."""
+    n, dims = idx.size, features.shape[1]
+    mean = np.zeros(dims)
+    for i in range(n):
+        for t in range(dims):
+            mean[t] += features[idx[i], t]
+    mean /= n
+    first, far = 0, -1.0
+    for i in range(n):
+        d = 0.0
+        for t in range(dims):
+            e = features[idx[i], t] - mean[t]
+            d += e * e
+        if d > far:
+            first, far = i, d
+    chosen = np.empty(k, np.int64)
+    chosen[0] = first
+    mind = np.empty(n)
+    for i in range(n):
+        mind[i] = distances[idx[first], idx[i]]
+    for s in range(1, k):
+        nxt = int(np.argmax(mind))
+        chosen[s] = nxt
+        for i in range(n):
+            mind[i] = min(mind[i], distances[idx[nxt], idx[i]])
+    return chosen
+
+
+@njit(
+    "i8[:](i8[:], i8[:], f8[:], i8[:], f8[:, :, :], f8[:, :], f8[:, :], b1[:, :], f8, f8[:], f8, i8, i8, b1)",
+    **_OPTS,
+)
+def split_incoherent(
+    labels: np.ndarray,
+    survivors: np.ndarray,
+    exit_headings: np.ndarray,
+    free: np.ndarray,
+    paths_xy_m: np.ndarray,
+    features: np.ndarray,
+    distances: np.ndarray,
+    obstacle: np.ndarray,
+    res: float,
+    fractions: np.ndarray,
+    merge_angle: float,
+    max_branches: int,
+    iterations: int,
+    check_gap: bool,
+) -> np.ndarray:
+    """Split clusters until each is one route (see :func:`genie.planning.routes.split_incoherent`)."""
+    labels = labels.copy()
+    k = labels.max() + 1
+    verified = np.zeros(max(k, max_branches) + 1, np.bool_)
+    while k < max_branches:
+        # 1. fans wider than the merge angle: cut at the widest heading gap
+        c = 0
+        while c < k and k < max_branches:
+            idx = np.flatnonzero(labels == c)
+            h = exit_headings[survivors[idx]]
+            if idx.size >= 2 and h.max() - h.min() >= merge_angle:
+                order = np.argsort(h, kind="mergesort")
+                cut = int(np.argmax(np.diff(h[order]))) + 1
+                labels[idx[order[cut:]]] = k
+                k += 1
+                verified[c] = False
+                continue
+            c += 1
+        if not check_gap:
+            break
+        # 2. an obstacle between a cluster's two extreme members (by exit heading): split it in two
+        split_any = False
+        for c in range(k):
+            if verified[c]:
+                continue
+            idx = np.flatnonzero(labels == c)
+            if idx.size < 2:
+                continue
+            verified[c] = True
+            members = survivors[idx]
+            h = exit_headings[members]
+            lo, hi = members[np.argmin(h)], members[np.argmax(h)]
+            if k >= max_branches or not _separated(
+                paths_xy_m[lo], free[lo], paths_xy_m[hi], free[hi], fractions, obstacle, res
+            ):
+                continue
+            seeds = farthest_first(features, distances, members, 2)
+            centres = np.empty((1, 2, features.shape[1]))
+            for s in range(2):
+                centres[0, s] = features[members[seeds[s]]]
+            halves, _ = lloyd(features[members], centres, np.array([2], np.int64), iterations)
+            second = halves[0] == 1
+            if second.all() or not second.any():
+                continue
+            labels[idx[second]] = k
+            k += 1
+            verified[c] = False
+            split_any = True
+        if not split_any:
+            break
+    return labels
