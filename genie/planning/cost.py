@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from genie.planning import kernels
 from genie.planning.config import PlannerConfig
 
 
@@ -38,27 +39,22 @@ def fill_unknown(cost: np.ndarray, observed: np.ndarray, prior: float, decay_cel
     A corridor that runs on past the camera's view stays cheap and the space behind a wall stays
     expensive for a little while, instead of every unseen cell costing the same (defect 6).
     """
-    out = cost.copy()
     unknown = ~observed
     if not unknown.any():
-        return out
+        return cost.copy()
     if decay_cells <= 0 or not observed.any():
+        out = cost.copy()
         out[unknown] = prior
         return out
     # OpenCV's labelled transform is the 5×5-mask approximation (within ~0.1 cell), plenty here
     dist, labels = cv2.distanceTransformWithLabels(
         unknown.astype(np.uint8), cv2.DIST_L2, cv2.DIST_MASK_5, labelType=cv2.DIST_LABEL_PIXEL
     )
-    # DIST_LABEL_PIXEL numbers the observed (zero) cells 1..N in row-major order
-    lut = np.concatenate([np.zeros(1, np.float32), cost[observed]])
-    w = np.exp(dist[unknown] * np.float32(-1.0 / decay_cells))
-    out[unknown] = w * lut[labels[unknown]] + (1.0 - w) * np.float32(prior)
-    return out
+    return kernels.fill_from_nearest(cost, observed, dist, labels, np.float32(prior), np.float32(-1.0 / decay_cells))
 
 
 def build_cost_maps(traversability: np.ndarray, resolution_m: float, config: PlannerConfig) -> CostMaps:
-    observed = np.isfinite(traversability)
-    cost = np.subtract(1.0, np.clip(np.where(observed, traversability, 0.0), 0.0, 1.0), dtype=np.float32)
+    cost, observed = kernels.cost_from_bev(np.ascontiguousarray(traversability, dtype=np.float32))
     cost = fill_unknown(cost, observed, config.unknown_cost, config.unknown_decay_m / resolution_m)
     k = config.smoothing_kernel
     if k and k > 1:

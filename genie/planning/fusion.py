@@ -25,8 +25,8 @@ class Clustering:
 def farthest_first(features: np.ndarray, distances: np.ndarray, k: int) -> np.ndarray:
     """Deterministic k-means seeds: the path farthest from the mean, then farthest from all chosen."""
     features = np.ascontiguousarray(features, dtype=np.float64)
-    return kernels.farthest_first(features, np.ascontiguousarray(distances, dtype=np.float64),
-                                  np.arange(features.shape[0]), int(k))  # fmt: skip
+    index = np.arange(features.shape[0])
+    return kernels.farthest_first(features, np.ascontiguousarray(distances, dtype=np.float64), index, int(k))
 
 
 def kmeans_pp_seeds(distances: np.ndarray, k: int, rng: np.random.Generator) -> np.ndarray:
@@ -53,9 +53,12 @@ def batched_kmeans(features: np.ndarray, seeds: list[np.ndarray], iterations: in
     return kernels.lloyd(features, centres, ks, int(iterations))
 
 
-def silhouette(distances: np.ndarray, labels: np.ndarray) -> float:
-    """Mean silhouette coefficient from a precomputed distance matrix (scikit-learn's definition)."""
-    return float(kernels.silhouette(np.ascontiguousarray(distances, dtype=np.float64), labels.astype(np.int64)))
+def silhouette(distances: np.ndarray, labels: np.ndarray, index: np.ndarray | None = None) -> float:
+    """Mean silhouette coefficient from a precomputed distance matrix (scikit-learn's definition).
+    ``index``: point i's distances are row index[i] of ``distances`` (default: row i)."""
+    index = np.arange(labels.size) if index is None else index.astype(np.int64)
+    d = np.ascontiguousarray(distances, dtype=np.float64)
+    return float(kernels.silhouette(d, index, labels.astype(np.int64)))
 
 
 def cluster_paths(
@@ -66,13 +69,19 @@ def cluster_paths(
     k1_weight: float,
     n_init: int = 3,
     seed: int = 0,
+    index: np.ndarray | None = None,
 ) -> Clustering:
     """k-means for k = 1..max_k, k chosen by silhouette (k = 1 scored -inertia·k1_weight).
 
     Each k starts from farthest-first seeds and from n_init - 1 seeded k-means++ draws, all in one
     batched Lloyd run; the lowest inertia per k is kept (deterministic for a given ``seed``).
+    ``index``: row i of ``features`` is row index[i] of ``distances`` (the bank's whole matrix, so the
+    planner copies no sub-matrix); default: the rows of ``distances`` are the rows of ``features``.
     """
+    features = np.ascontiguousarray(features, dtype=np.float64)
     n = features.shape[0]
+    index = np.arange(n) if index is None else index.astype(np.int64)
+    distances = np.ascontiguousarray(distances, dtype=np.float64)
     centred = features - features.mean(axis=0)
     inertia = {1: float((centred**2).sum())}
     scores = {1: -inertia[1] * k1_weight}
@@ -80,13 +89,14 @@ def cluster_paths(
     ks = [k for k in range(2, max_k + 1) if k < n]
     if ks:
         rng = np.random.default_rng(seed)
-        ff = farthest_first(features, distances, max(ks))
+        ff = kernels.farthest_first(features, distances, index, max(ks))
+        own = distances[np.ix_(index, index)] if n_init > 1 else distances  # k-means++ draws only
         runs, run_k = [], []
         for k in ks:
             runs.append(ff[:k])
             run_k.append(k)
             for _ in range(n_init - 1):
-                runs.append(kmeans_pp_seeds(distances, k, rng))
+                runs.append(kmeans_pp_seeds(own, k, rng))
                 run_k.append(k)
         labels, inert = batched_kmeans(features, runs, iterations)
         run_k = np.asarray(run_k)
@@ -95,7 +105,7 @@ def cluster_paths(
             i = int(idx[np.argmin(inert[idx])])
             lab = compact_labels(labels[i])
             inertia[k] = float(inert[i])
-            scores[k] = silhouette(distances, lab)
+            scores[k] = float(kernels.silhouette(distances, index, lab))
             if scores[k] > scores[best_k]:
                 best_k, best_labels = int(lab.max()) + 1, lab
     return Clustering(labels=best_labels, k=best_k, scores=scores, inertia=inertia)
@@ -128,27 +138,9 @@ def merge_clusters(headings_rad: np.ndarray, threshold_rad: float, separated: np
     threshold and not separated by an obstacle. The authors' single-linkage chaining let a chain of
     small steps fuse arms far apart (defect 1); complete linkage cannot chain.
 
-    Greedy: the closest compatible pair (by mean heading) merges first. Compatibility of a merged
-    group is the AND of its parts', so each step is a few small array operations.
+    Greedy: the closest compatible pair (by mean heading) merges first; compatibility of a merged
+    group is the AND of its parts' (one compiled loop, :func:`kernels.merge_groups`).
     """
-    m = headings_rad.size
-    groups = [[i] for i in range(m)]
-    compatible = (angle_diff(headings_rad[:, None], headings_rad[None, :]) < threshold_rad) & ~separated
-    np.fill_diagonal(compatible, False)
-    means = headings_rad.astype(np.float64).copy()
-    while len(groups) > 1:
-        gap = np.where(compatible, angle_diff(means[:, None], means[None, :]), np.inf)
-        i, j = np.unravel_index(int(np.argmin(gap)), gap.shape)
-        if not np.isfinite(gap[i, j]):
-            break
-        i, j = min(i, j), max(i, j)
-        groups[i] = groups[i] + groups[j]
-        means[i] = float(np.arctan2(np.sin(headings_rad[groups[i]]).sum(), np.cos(headings_rad[groups[i]]).sum()))
-        compatible[i] &= compatible[j]
-        compatible[:, i] &= compatible[:, j]
-        compatible[i, i] = False
-        keep = np.arange(len(groups)) != j
-        compatible = compatible[np.ix_(keep, keep)]
-        means = means[keep]
-        del groups[j]
-    return groups
+    h = np.ascontiguousarray(headings_rad, dtype=np.float64)
+    members, starts = kernels.merge_groups(h, np.sin(h), np.cos(h), float(threshold_rad), separated.astype(bool))
+    return [members[a:b].tolist() for a, b in zip(starts[:-1], starts[1:], strict=True)]

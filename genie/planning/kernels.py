@@ -20,31 +20,42 @@ from numba import njit
 _OPTS = dict(cache=True, nogil=True, fastmath=False, boundscheck=False)
 
 
-@njit("Tuple((i8[:], f8[:]))(b1[:], i8[:, :], f4[:], i8[:, :], i8, f8)", **_OPTS)
+@njit("Tuple((i8[:], f8[:], f8[:, :]))(b1[:], i8[:, :], f4[:], i8[:, :], i8, f8, f8[:, :, :], f8)", **_OPTS)
 def score_paths(
-    blocked_ext: np.ndarray,
+    blocked: np.ndarray,
     cells_beyond: np.ndarray,
     footprint_cost: np.ndarray,
     cells: np.ndarray,
     min_free: int,
     cut_cost: float,
-) -> tuple[np.ndarray, np.ndarray]:
-    """(free, costs) of every path: ``free`` = points before the first blocked one; ``costs`` = the sum of
-    the footprint cost over those (float64, in order) + ``cut_cost`` per cut point, inf below ``min_free``.
+    paths_xy_m: np.ndarray,
+    heading_from: float,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(free, costs, exit directions) of every path.
 
-    ``blocked_ext`` is the flat blocked map with one never-blocked cell appended, which ``cells_beyond``
-    points to for the points the robot already stands on.
+    ``free`` = points before the first blocked one; ``costs`` = the sum of the footprint cost over those
+    (float64, in order) + ``cut_cost`` per cut point, inf below ``min_free``; the exit direction is the
+    (dx, dy) from ``heading_from`` of the free part to its end (its bearing is left to numpy's arctan2,
+    which every other heading in the planner uses). ``cells_beyond`` holds the flat cell of each
+    point, or one past the map for the points the robot already stands on, which never block.
     """
     n, p = cells.shape
+    size = blocked.size
     free = np.empty(n, np.int64)
     costs = np.empty(n, np.float64)
+    exits = np.empty((n, 2), np.float64)
     for i in range(n):
         f = p
         for j in range(p):
-            if blocked_ext[cells_beyond[i, j]]:
+            c = cells_beyond[i, j]
+            if c < size and blocked[c]:
                 f = j
                 break
         free[i] = f
+        end = max(f - 1, 1)
+        start = min(int(np.rint(heading_from * end)), end - 1)
+        exits[i, 0] = paths_xy_m[i, end, 0] - paths_xy_m[i, start, 0]
+        exits[i, 1] = paths_xy_m[i, end, 1] - paths_xy_m[i, start, 1]
         if f < min_free:
             costs[i] = np.inf
             continue
@@ -52,7 +63,7 @@ def score_paths(
         for j in range(f):
             s += np.float64(footprint_cost[cells[i, j]])
         costs[i] = s + (p - f) * cut_cost
-    return free, costs
+    return free, costs, exits
 
 
 @njit("Tuple((i8[:, :], f8[:]))(f8[:, :], f8[:, :, :], i8[:], i8)", **_OPTS)
@@ -110,10 +121,11 @@ def lloyd(features: np.ndarray, centres0: np.ndarray, ks: np.ndarray, iterations
     return labels, inertia
 
 
-@njit("f8(f8[:, :], i8[:])", **_OPTS)
-def silhouette(distances: np.ndarray, labels: np.ndarray) -> float:
+@njit("f8(f8[:, :], i8[:], i8[:])", **_OPTS)
+def silhouette(distances: np.ndarray, idx: np.ndarray, labels: np.ndarray) -> float:
     """Mean silhouette coefficient from a precomputed distance matrix (scikit-learn's definition:
-    a point alone in its cluster scores 0); -1 when fewer than two clusters are used."""
+    a point alone in its cluster scores 0); -1 when fewer than two clusters are used. Point i's
+    distances are row ``idx[i]`` of ``distances``."""
     n = labels.size
     k = 0
     for i in range(n):
@@ -131,8 +143,9 @@ def silhouette(distances: np.ndarray, labels: np.ndarray) -> float:
     total = 0.0
     for i in range(n):
         sums[:] = 0.0
+        row = idx[i]
         for j in range(n):
-            sums[labels[j]] += distances[i, j]
+            sums[labels[j]] += distances[row, idx[j]]
         own = labels[i]
         if counts[own] <= 1:
             continue
@@ -292,19 +305,20 @@ def paths_separated(a: np.ndarray, b: np.ndarray, fractions: np.ndarray, obstacl
 
 @njit("i8[:](f8[:, :], f8[:, :], i8[:], i8)", **_OPTS)
 def farthest_first(features: np.ndarray, distances: np.ndarray, idx: np.ndarray, k: int) -> np.ndarray:
-    """Farthest-first seeds among the rows ``idx`` (positions into ``idx``): the point farthest from their
-    mean, then each time the point farthest from every seed chosen so far."""
-    n, dims = idx.size, features.shape[1]
+    """Farthest-first seeds (positions 0..n-1 into ``features``): the point farthest from the mean, then
+    each time the point farthest from every seed chosen so far. Point i's distances are row ``idx[i]``
+    of ``distances`` (the bank's matrix, so no sub-matrix is copied)."""
+    n, dims = features.shape
     mean = np.zeros(dims)
     for i in range(n):
         for t in range(dims):
-            mean[t] += features[idx[i], t]
+            mean[t] += features[i, t]
     mean /= n
     first, far = 0, -1.0
     for i in range(n):
         d = 0.0
         for t in range(dims):
-            e = features[idx[i], t] - mean[t]
+            e = features[i, t] - mean[t]
             d += e * e
         if d > far:
             first, far = i, d
@@ -377,11 +391,12 @@ def split_incoherent(
                 paths_xy_m[lo], free[lo], paths_xy_m[hi], free[hi], fractions, obstacle, res
             ):
                 continue
-            seeds = farthest_first(features, distances, members, 2)
+            feats = features[members]
+            seeds = farthest_first(feats, distances, members, 2)
             centres = np.empty((1, 2, features.shape[1]))
             for s in range(2):
-                centres[0, s] = features[members[seeds[s]]]
-            halves, _ = lloyd(features[members], centres, np.array([2], np.int64), iterations)
+                centres[0, s] = feats[seeds[s]]
+            halves, _ = lloyd(feats, centres, np.array([2], np.int64), iterations)
             second = halves[0] == 1
             if second.all() or not second.any():
                 continue
@@ -392,3 +407,147 @@ def split_incoherent(
         if not split_any:
             break
     return labels
+
+
+@njit(["Tuple((f4[:, :], b1, f8))(f4[:, :])", "Tuple((f4[:, :], b1, f8))(f8[:, :])"], **_OPTS)
+def clean_bev(trav: np.ndarray) -> tuple[np.ndarray, bool, float]:
+    """(float32 map with NaN = unobserved, holds inf, largest finite value or 0) in one pass.
+
+    Values <= -0.5 are unobserved (the authors' BEV files mark them -1); other values outside [0, 1] are
+    rounding and are clipped, so a tiny negative stays an obstacle.
+    """
+    rows, cols = trav.shape
+    out = np.empty((rows, cols), np.float32)
+    has_inf = False
+    top = -np.inf
+    for r in range(rows):
+        for c in range(cols):
+            v = trav[r, c]
+            if np.isnan(v):
+                out[r, c] = np.nan
+                continue
+            if np.isinf(v):
+                has_inf = True
+            top = max(top, np.float64(v))
+            out[r, c] = np.nan if v <= -0.5 else min(max(v, 0.0), 1.0)
+    return out, has_inf, top if top > -np.inf else 0.0
+
+
+@njit("Tuple((f4[:, :], b1[:, :]))(f4[:, :])", **_OPTS)
+def cost_from_bev(trav: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(cost = 1 - traversability, 1 where unobserved; observed mask)."""
+    rows, cols = trav.shape
+    cost = np.empty((rows, cols), np.float32)
+    observed = np.empty((rows, cols), np.bool_)
+    one = np.float32(1.0)
+    for r in range(rows):
+        for c in range(cols):
+            v = trav[r, c]
+            ok = np.isfinite(v)
+            observed[r, c] = ok
+            if ok:
+                cost[r, c] = one - min(max(v, np.float32(0.0)), one)
+            else:
+                cost[r, c] = one
+    return cost, observed
+
+
+@njit("f4[:, :](f4[:, :], b1[:, :], f4[:, :], i4[:, :], f4, f4)", **_OPTS)
+def fill_from_nearest(
+    cost: np.ndarray, observed: np.ndarray, dist: np.ndarray, labels: np.ndarray, prior: float, neg_inv_decay: float
+) -> np.ndarray:
+    """Unobserved cells: the cost of the nearest observed cell (``labels``: OpenCV's pixel labels, which
+    number the observed cells 1..N in row-major order), fading to ``prior`` as exp(-distance / decay)."""
+    rows, cols = cost.shape
+    lut = np.zeros(rows * cols + 1, np.float32)
+    k = 0
+    for r in range(rows):
+        for c in range(cols):
+            if observed[r, c]:
+                k += 1
+                lut[k] = cost[r, c]
+    out = cost.copy()
+    one = np.float32(1.0)
+    for r in range(rows):
+        for c in range(cols):
+            if not observed[r, c]:
+                w = np.exp(dist[r, c] * neg_inv_decay)
+                out[r, c] = w * lut[labels[r, c]] + (one - w) * prior
+    return out
+
+
+@njit("f8[:](f8[:, :], i8[:], f8)", **_OPTS)
+def goal_misalignments(travel_bearings: np.ndarray, indices: np.ndarray, goal_bearing: float) -> np.ndarray:
+    """(N,) mean wrapped angle between each listed path's segments and the goal bearing, as a fraction of
+    π (0 for paths not listed). Both bearings lie in [-π, π], so the wrapped difference is min(|d|, 2π - |d|)."""
+    n, segs = travel_bearings.shape
+    out = np.zeros(n)
+    for i in indices:
+        s = 0.0
+        for j in range(segs):
+            d = abs(travel_bearings[i, j] - goal_bearing)
+            s += min(d, 2.0 * np.pi - d)
+        out[i] = s / segs / np.pi
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _angle_diff(a: float, b: float) -> float:
+    return abs((a - b + np.pi) % (2 * np.pi) - np.pi)
+
+
+@njit("Tuple((i8[:], i8[:]))(f8[:], f8[:], f8[:], f8, b1[:, :])", **_OPTS)
+def merge_groups(
+    headings: np.ndarray, sin_h: np.ndarray, cos_h: np.ndarray, threshold: float, separated: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """Complete-linkage merge of clusters by heading (see :func:`genie.planning.fusion.merge_clusters`).
+
+    Returns the groups flattened: (members in group order, start of each group + the end). A merged group
+    takes the place of its first part, so groups keep the order of their first cluster.
+    """
+    m = headings.size
+    groups = np.full((m, m), -1, np.int64)
+    size = np.ones(m, np.int64)
+    compatible = np.zeros((m, m), np.bool_)
+    for i in range(m):
+        groups[i, 0] = i
+        for j in range(m):
+            compatible[i, j] = i != j and _angle_diff(headings[i], headings[j]) < threshold and not separated[i, j]
+    means = headings.copy()
+    alive = np.ones(m, np.bool_)
+    while True:
+        bi, bj, best = -1, -1, np.inf
+        for i in range(m):
+            if not alive[i]:
+                continue
+            for j in range(m):
+                if alive[j] and compatible[i, j]:
+                    g = _angle_diff(means[i], means[j])
+                    if g < best:
+                        bi, bj, best = i, j, g
+        if bi < 0:
+            break
+        i, j = min(bi, bj), max(bi, bj)
+        for t in range(size[j]):
+            groups[i, size[i] + t] = groups[j, t]
+        size[i] += size[j]
+        s, c = 0.0, 0.0
+        for t in range(size[i]):
+            s += sin_h[groups[i, t]]
+            c += cos_h[groups[i, t]]
+        means[i] = math.atan2(s, c)
+        for t in range(m):
+            compatible[i, t] = compatible[i, t] and compatible[j, t]
+            compatible[t, i] = compatible[t, i] and compatible[t, j]
+        compatible[i, i] = False
+        alive[j] = False
+    members = np.empty(m, np.int64)
+    starts = np.zeros(alive.sum() + 1, np.int64)
+    k, g = 0, 0
+    for i in range(m):
+        if alive[i]:
+            members[k : k + size[i]] = groups[i, : size[i]]
+            k += size[i]
+            g += 1
+            starts[g] = k
+    return members, starts

@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from genie.geometry.grid import GridSpec
+from genie.planning import kernels
 from genie.planning.bank import PathBank, bearing_rad, build_bank, default_cache_dir
 from genie.planning.config import PlannerConfig
 from genie.planning.cost import CostMaps, build_cost_maps
@@ -185,11 +186,12 @@ class Planner:
             sample = np.sort(survivors[np.argsort(costs[survivors], kind="stable")[: cfg.max_cluster_paths]])
         clustering = cluster_paths(
             bank.features[sample],
-            bank.distances[np.ix_(sample, sample)],
+            bank.distances,
             cfg.max_clusters,
             cfg.kmeans_iterations,
             cfg.k1_inertia_weight,
             n_init=cfg.kmeans_inits,
+            index=sample,
         )
         labels = clustering.labels
         if sample is not survivors:
@@ -305,17 +307,13 @@ def _validate(trav, goal_xy_m, resolution_m) -> tuple[np.ndarray, np.ndarray, fl
         raise ValueError(f"traversability_bev must be float in [0, 1] with NaN = unobserved, got dtype {trav.dtype}")
     if min(trav.shape) < 8:
         raise ValueError(f"traversability_bev is too small to plan on: shape {trav.shape}")
-    if np.isinf(trav).any():
+    # one pass: unobserved marks to NaN, clipping, and the inf / range checks (float16 widened first)
+    src = trav if trav.dtype in (np.float32, np.float64) else trav.astype(np.float64)
+    trav, has_inf, top = kernels.clean_bev(np.ascontiguousarray(src))
+    if has_inf:
         raise ValueError("traversability_bev must not hold inf (NaN marks unobserved cells)")
-    with np.errstate(invalid="ignore"):
-        top = np.nanmax(trav) if np.isfinite(trav).any() else 0.0
     if top > 1.0 + 1e-3:
         raise ValueError(f"traversability_bev values must lie in [0, 1] (NaN = unobserved), got a maximum of {top:g}")
-    trav = trav.astype(np.float32, copy=False)
-    # the authors' BEV files mark unobserved cells with -1: values <= -0.5 are unobserved; anything
-    # else outside [0, 1] is rounding and is clipped (a tiny negative stays an obstacle)
-    unknown = trav <= -0.5
-    trav = np.where(unknown, np.float32(np.nan), np.clip(trav, 0.0, 1.0))
     try:
         goal = np.asarray(goal_xy_m, dtype=np.float64).reshape(-1)
     except (TypeError, ValueError):

@@ -35,11 +35,7 @@ def goal_misalignments(bank: PathBank, indices: np.ndarray, goal_bearing: float)
     """(N,) mean angle between travel and the goal bearing along each listed path (equal arc-length
     segments), as a fraction of π; 0 for paths not listed. Computed once a cycle for every survivor,
     since every branch ranks its members by it."""
-    out = np.zeros(bank.size)
-    # both bearings lie in [-π, π], so the wrapped difference is min(|d|, 2π - |d|): no modulo pass
-    d = np.abs(bank.travel_bearings_rad[indices] - goal_bearing)
-    out[indices] = np.minimum(d, 2.0 * np.pi - d).mean(axis=1) / np.pi
-    return out
+    return kernels.goal_misalignments(bank.travel_bearings_rad, indices.astype(np.int64), float(goal_bearing))
 
 
 def fuse_branch(

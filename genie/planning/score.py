@@ -29,19 +29,15 @@ def score_bank(bank: PathBank, maps: CostMaps, cfg: PlannerConfig) -> PathScores
     """
     n_points = bank.cells.shape[1]
     # the robot already stands on its first centimetres: only where a path goes can block it
-    # (those points gather the extra, never-blocked cell appended at the end)
-    blocked = np.append(maps.blocked.ravel(), False)
-    free, costs = kernels.score_paths(
-        blocked,
+    free, costs, exits = kernels.score_paths(
+        maps.blocked.ravel(),
         bank.cells_beyond(cfg.start_clearance_m),
         maps.footprint_cost.ravel(),
         bank.cells,
         math.ceil(cfg.min_free_fraction * n_points),
         math.exp(cfg.cost_alpha),
+        bank.paths_xy_m,
+        float(cfg.heading_from_fraction),
     )
     kept = np.flatnonzero(np.isfinite(costs))
-    rows = np.arange(bank.size)
-    end = np.maximum(free - 1, 1)
-    start = np.rint(cfg.heading_from_fraction * end).astype(np.int64)
-    d = bank.paths_xy_m[rows, end] - bank.paths_xy_m[rows, np.minimum(start, end - 1)]
-    return PathScores(costs=costs, free=free, survivors=kept, exit_headings_rad=bearing_rad(d[:, 0], d[:, 1]))
+    return PathScores(costs=costs, free=free, survivors=kept, exit_headings_rad=bearing_rad(exits[:, 0], exits[:, 1]))
