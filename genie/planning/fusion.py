@@ -82,42 +82,41 @@ def cluster_paths(
     n = features.shape[0]
     index = np.arange(n) if index is None else index.astype(np.int64)
     distances = np.ascontiguousarray(distances, dtype=np.float64)
-    centred = features - features.mean(axis=0)
-    inertia = {1: float((centred**2).sum())}
-    scores = {1: -inertia[1] * k1_weight}
-    best_labels, best_k = np.zeros(n, dtype=np.int64), 1
     ks = [k for k in range(2, max_k + 1) if k < n]
+    starts: list[np.ndarray] = []
+    run_k: list[int] = []
     if ks:
         rng = np.random.default_rng(seed)
         ff = kernels.farthest_first(features, distances, index, max(ks))
         own = distances[np.ix_(index, index)] if n_init > 1 else distances  # k-means++ draws only
-        runs, run_k = [], []
         for k in ks:
-            runs.append(ff[:k])
+            starts.append(ff[:k])
             run_k.append(k)
             for _ in range(n_init - 1):
-                runs.append(kmeans_pp_seeds(own, k, rng))
+                starts.append(kmeans_pp_seeds(own, k, rng))
                 run_k.append(k)
-        labels, inert = batched_kmeans(features, runs, iterations)
-        run_k = np.asarray(run_k)
-        for k in ks:
-            idx = np.flatnonzero(run_k == k)
-            i = int(idx[np.argmin(inert[idx])])
-            lab = compact_labels(labels[i])
-            inertia[k] = float(inert[i])
-            scores[k] = float(kernels.silhouette(distances, index, lab))
-            if scores[k] > scores[best_k]:
-                best_k, best_labels = int(lab.max()) + 1, lab
-    return Clustering(labels=best_labels, k=best_k, scores=scores, inertia=inertia)
+    centres = np.zeros((len(starts), max(ks, default=1), features.shape[1]))
+    for r, s in enumerate(starts):
+        centres[r, : len(s)] = features[s]
+    labels, best_k, scores, inertia = kernels.choose_clustering(
+        features, distances, index, centres, np.array(run_k, dtype=np.int64), int(iterations), float(k1_weight)
+    )
+    tried = [1, *ks]
+    return Clustering(
+        labels=labels,
+        k=int(best_k),
+        scores={k: float(scores[k]) for k in tried},
+        inertia={k: float(inertia[k]) for k in tried},
+    )
 
 
 def assign_to_centres(features: np.ndarray, sample_features: np.ndarray, sample_labels: np.ndarray) -> np.ndarray:
     """Label every row of ``features`` with the nearest centre of the clustered sample."""
-    k = int(sample_labels.max()) + 1
-    onehot = (sample_labels[:, None] == np.arange(k)[None, :]).astype(np.float64)
-    centres = (onehot.T @ sample_features) / np.maximum(onehot.sum(axis=0), 1)[:, None]
-    d2 = (features**2).sum(axis=1)[:, None] - 2.0 * features @ centres.T + (centres**2).sum(axis=1)[None, :]
-    return d2.argmin(axis=1)
+    return kernels.nearest_centres(
+        np.ascontiguousarray(features, dtype=np.float64),
+        np.ascontiguousarray(sample_features, dtype=np.float64),
+        sample_labels.astype(np.int64),
+    )
 
 
 def compact_labels(labels: np.ndarray) -> np.ndarray:

@@ -92,6 +92,8 @@ def lloyd(features: np.ndarray, centres0: np.ndarray, ks: np.ndarray, iterations
                     for t in range(dims):
                         e = features[i, t] - centres[c, t]
                         d += e * e
+                        if d >= best_d:  # partial sums only grow: this centre cannot win
+                            break
                     if d < best_d:
                         best, best_d = c, d
                 if lab[i] != best:
@@ -551,3 +553,149 @@ def merge_groups(
             g += 1
             starts[g] = k
     return members, starts
+
+
+@njit("f8[:](f8[:, :], i8[:], i8[:, :])", **_OPTS)
+def silhouettes(distances: np.ndarray, idx: np.ndarray, labels: np.ndarray) -> np.ndarray:
+    """:func:`silhouette` of several labellings of the same points, reading each distance once."""
+    runs, n = labels.shape
+    k = 0
+    for r in range(runs):
+        for i in range(n):
+            k = max(k, labels[r, i] + 1)
+    counts = np.zeros((runs, k), np.int64)
+    for r in range(runs):
+        for i in range(n):
+            counts[r, labels[r, i]] += 1
+    sums = np.empty((runs, k))
+    total = np.zeros(runs)
+    for i in range(n):
+        sums[:] = 0.0
+        row = idx[i]
+        for j in range(n):
+            d = distances[row, idx[j]]
+            for r in range(runs):
+                sums[r, labels[r, j]] += d
+        for r in range(runs):
+            own = labels[r, i]
+            if counts[r, own] <= 1:
+                continue
+            a = sums[r, own] / (counts[r, own] - 1)
+            b = np.inf
+            for c in range(k):
+                if c != own and counts[r, c] > 0:
+                    b = min(b, sums[r, c] / counts[r, c])
+            total[r] += (b - a) / max(max(a, b), 1e-12)
+    out = np.empty(runs)
+    for r in range(runs):
+        used = 0
+        for c in range(k):
+            if counts[r, c] > 0:
+                used += 1
+        out[r] = total[r] / n if used >= 2 else -1.0
+    return out
+
+
+@njit(cache=True, nogil=True)
+def _compact(labels: np.ndarray) -> np.ndarray:
+    """Labels renumbered 0..m-1 in order (a k-means run may leave a centre empty)."""
+    k = labels.max() + 1
+    new = np.full(k, -1, np.int64)
+    used = np.zeros(k, np.bool_)
+    for v in labels:
+        used[v] = True
+    m = 0
+    for c in range(k):
+        if used[c]:
+            new[c] = m
+            m += 1
+    out = np.empty_like(labels)
+    for i in range(labels.size):
+        out[i] = new[labels[i]]
+    return out
+
+
+@njit("Tuple((i8[:], i8, f8[:], f8[:]))(f8[:, :], f8[:, :], i8[:], f8[:, :, :], i8[:], i8, f8)", **_OPTS)
+def choose_clustering(
+    features: np.ndarray,
+    distances: np.ndarray,
+    idx: np.ndarray,
+    centres0: np.ndarray,
+    ks: np.ndarray,
+    iterations: int,
+    k1_weight: float,
+) -> tuple[np.ndarray, int, np.ndarray, np.ndarray]:
+    """k-means from every start in ``centres0`` (run r has k = ks[r]), the lowest-inertia run per k, and
+    the k with the best silhouette (k = 1 scores -inertia · k1_weight).
+
+    Returns (labels, k, score per k, inertia per k), the last two indexed by k (NaN for a k not run).
+    ``k`` is the number of clusters the chosen run really uses, and later candidates are compared
+    against that k's score.
+    """
+    n, dims = features.shape
+    max_k = max(1, ks.max()) if ks.size else 1
+    scores = np.full(max_k + 1, np.nan)
+    inertia = np.full(max_k + 1, np.nan)
+    mean = np.zeros(dims)
+    for i in range(n):
+        for t in range(dims):
+            mean[t] += features[i, t]
+    mean /= n
+    total = 0.0
+    for i in range(n):
+        for t in range(dims):
+            e = features[i, t] - mean[t]
+            total += e * e
+    inertia[1] = total
+    scores[1] = -total * k1_weight
+    best_labels = np.zeros(n, np.int64)
+    best_k = 1
+    if ks.size == 0:
+        return best_labels, best_k, scores, inertia
+    labels, inert = lloyd(features, centres0, ks, iterations)
+    order = np.unique(ks)
+    picked = np.empty((order.size, n), np.int64)
+    for q in range(order.size):
+        best_r = -1
+        for r in range(ks.size):
+            if ks[r] == order[q] and (best_r < 0 or inert[r] < inert[best_r]):
+                best_r = r
+        picked[q] = _compact(labels[best_r])
+        inertia[order[q]] = inert[best_r]
+    sil = silhouettes(distances, idx, picked)
+    for q in range(order.size):
+        scores[order[q]] = sil[q]
+        if sil[q] > scores[best_k]:
+            best_k = picked[q].max() + 1
+            best_labels = picked[q]
+    return best_labels, best_k, scores, inertia
+
+
+@njit("i8[:](f8[:, :], f8[:, :], i8[:])", **_OPTS)
+def nearest_centres(features: np.ndarray, sample_features: np.ndarray, sample_labels: np.ndarray) -> np.ndarray:
+    """Label of the nearest centre (mean of each labelled group of ``sample_features``) for every row."""
+    k = sample_labels.max() + 1
+    dims = features.shape[1]
+    centres = np.zeros((k, dims))
+    counts = np.zeros(k, np.int64)
+    for i in range(sample_labels.size):
+        counts[sample_labels[i]] += 1
+        for t in range(dims):
+            centres[sample_labels[i], t] += sample_features[i, t]
+    for c in range(k):
+        for t in range(dims):
+            centres[c, t] /= max(counts[c], 1)
+    out = np.empty(features.shape[0], np.int64)
+    for i in range(features.shape[0]):
+        best, best_d = 0, np.inf
+        for c in range(k):
+            d = 0.0
+            for t in range(dims):
+                e = features[i, t] - centres[c, t]
+                d += e * e
+                if d >= best_d:
+                    break
+            if d < best_d:
+                best, best_d = c, d
+        out[i] = best
+    return out
