@@ -1,8 +1,8 @@
 """Planner benchmark: our planner against the authors' planner on the same maps, in the same run.
 
-Every map is planned in turn by each planner (interleaved, so machine load hits all alike): ours with the
-default bank on the authors' 240 × 240 grid and on the navigator's 120 × 120 grid, ours cut to the
-authors' 277 paths, our loop-based re-implementation of the authors' method (the in-test baseline),
+Every map is planned in turn by each planner (interleaved, so machine load hits all alike), all on one
+thread: ours with the default bank on the authors' 240 × 240 grid and on the navigator's 120 × 120 grid,
+ours cut to the authors' 277 paths, our loop-based re-implementation of the authors' method (the in-test baseline),
 and — given ``authors_code``, a checkout of their repository — their own ``plan_on_bev`` with its bank
 sampled once and passed in (their fastest call) and, on a few maps, as they call it by default (the
 bank sampled every call). Reported: time per plan (median, p90, stage split), paired speed-ups (the
@@ -90,6 +90,35 @@ def navigator_grid_scenes(scenes: list[SyntheticScene]) -> list[SyntheticScene]:
 def run(
     n_maps: int = 60, repeats: int = 5, seed: int = 2026, progress=print, authors_code: str | Path | None = None
 ) -> dict:
+    """The whole benchmark on one core: OpenCV and every BLAS / OpenMP pool pinned to one thread, for our
+    planner and theirs alike (a plan is one robot's cycle, and the other cores have other work)."""
+    import cv2
+    from threadpoolctl import threadpool_limits
+
+    threads = cv2.getNumThreads()
+    cv2.setNumThreads(1)
+    try:
+        with threadpool_limits(1):
+            return {"threads": 1, **_run(n_maps, repeats, seed, progress, authors_code)}
+    finally:
+        cv2.setNumThreads(threads)
+
+
+def timed(fn, repeats: int, warmup: int = 2) -> tuple[list[float], list[float]]:
+    """(wall ms, CPU ms) of each of ``repeats`` calls after ``warmup``. The CPU time is this thread's
+    own: on a shared machine it leaves out the time spent waiting for a core, which wall time does not."""
+    for _ in range(warmup):
+        fn()
+    wall, cpu = [], []
+    for _ in range(repeats):
+        t, c = time.perf_counter(), time.thread_time()
+        fn()
+        cpu.append((time.thread_time() - c) * 1e3)
+        wall.append((time.perf_counter() - t) * 1e3)
+    return wall, cpu
+
+
+def _run(n_maps: int, repeats: int, seed: int, progress, authors_code: str | Path | None) -> dict:
     scenes = benchmark_scenes(n_maps, seed)
     nav_scenes = navigator_grid_scenes(scenes)
     grid = scenes[0].grid
@@ -105,11 +134,15 @@ def run(
         authors.bank()  # sampled once, outside the timings (as ours is built once)
 
     t_ours, t_nav, t_small, t_ref, t_auth, ratios, auth_ratios = [], [], [], [], [], [], []
+    cpu: dict[str, list[float]] = {"ours_default_bank": [], "ours_navigator_grid_120": [], "authors_code": []}
+    cpu_ratios: list[float] = []
     stages: dict[str, list[float]] = {}
     for i, (s, sn) in enumerate(zip(scenes, nav_scenes, strict=True)):
         args = (s.traversability, s.goal_xy_m, s.resolution_m)
-        o = time_ms(lambda a=args: ours.plan(*a), repeats)
-        n = time_ms(lambda a=(sn.traversability, sn.goal_xy_m, sn.resolution_m): ours.plan(*a), repeats)
+        o, o_cpu = timed(lambda a=args: ours.plan(*a), repeats)
+        n, n_cpu = timed(lambda a=(sn.traversability, sn.goal_xy_m, sn.resolution_m): ours.plan(*a), repeats)
+        cpu["ours_default_bank"] += o_cpu
+        cpu["ours_navigator_grid_120"] += n_cpu
         m = time_ms(lambda a=args: small.plan(*a), repeats)
         r = time_ms(lambda a=args: reference.plan(*a), max(1, repeats // 2), warmup=1)
         t_ours += o
@@ -118,9 +151,11 @@ def run(
         t_ref += r
         ratios.append(float(np.median(r) / np.median(o)))
         if authors is not None:
-            a = time_ms(lambda a=args: authors.plan(*a), max(1, repeats // 2), warmup=1)
+            a, a_cpu = timed(lambda a=args: authors.plan(*a), max(1, repeats // 2), warmup=1)
             t_auth += a
+            cpu["authors_code"] += a_cpu
             auth_ratios.append(float(np.median(a) / np.median(o)))
+            cpu_ratios.append(float(np.median(a_cpu) / np.median(o_cpu)))
         for k, v in ours.plan(*args).timings_ms.items():
             stages.setdefault(k, []).append(v)
         if progress and (i + 1) % max(1, len(scenes) // 6) == 0:
@@ -166,6 +201,7 @@ def run(
         plan_ms["authors_code_default_call"] = summary(t_default)
         authors_figures = {
             "speedup_vs_authors_code_median_paired": float(np.median(auth_ratios)),
+            "speedup_vs_authors_code_cpu_median_paired": float(np.median(cpu_ratios)),
             "speedup_vs_authors_code_default_call": float(np.median(t_default) / np.median(t_ours)),
             "authors_code": str(authors_code),
         }
@@ -180,6 +216,8 @@ def run(
         },
         "bank_paths": {"ours": ours.bank_for(grid).size, "reference": len(ref_bank)},
         "plan_ms": plan_ms,
+        # the same plans in CPU time of the planning thread (what a quiet core would take)
+        "plan_cpu_ms": {k: summary(v) for k, v in cpu.items() if v},
         "speedup_median_paired": float(np.median(ratios)),
         "speedup_277_vs_reference": float(np.median(t_ref) / np.median(t_small)),
         "stage_median_ms": {k: float(np.median(v)) for k, v in stages.items()},
