@@ -8,10 +8,12 @@ from fastapi.responses import JSONResponse
 from sqlalchemy.exc import DataError, OperationalError
 from starlette.exceptions import HTTPException as StarletteHTTPException
 
+from backend.services.labels import LabelError
+
 
 def install_error_handlers(app: FastAPI, body_limit: int) -> None:
     """Validation errors as one readable line, 413 with the limit, database faults as 503, numbers beyond
-    64 bits as 422."""
+    64 bits as 422, a labelling request the frame store refuses with the status it names."""
 
     @app.exception_handler(RequestValidationError)
     async def _invalid(_request: Request, exc: RequestValidationError) -> JSONResponse:
@@ -38,3 +40,7 @@ def install_error_handlers(app: FastAPI, body_limit: int) -> None:
     async def _out_of_range(_request: Request, _exc: Exception) -> JSONResponse:
         # an id / number beyond the database's 64-bit integers (SQLite: OverflowError, Postgres: DataError)
         return JSONResponse({"detail": "a number in the request is out of range"}, status_code=422)
+
+    @app.exception_handler(LabelError)
+    async def _label(_request: Request, exc: LabelError) -> JSONResponse:
+        return JSONResponse({"detail": str(exc)}, status_code=exc.status)

@@ -59,10 +59,6 @@ def _run(s: SessionDep, run_id: int) -> Run:
     return run
 
 
-def _fail(exc: lb.LabelError) -> HTTPException:
-    return HTTPException(exc.status, str(exc))
-
-
 @router.get("/runs/{run_id}/frames", dependencies=[Read], responses=_422)
 def list_frames(
     run_id: int,
@@ -73,10 +69,7 @@ def list_frames(
     """The frames the run kept (``index``, ``t`` in run seconds, ``marked``; ``labelled`` in the set named by
     ``?set=``) and how they were kept (``info``: budget, stride, ``budget_reached``)."""
     _run(s, run_id)
-    try:
-        return lb.run_frames(settings.data_dir, run_id, set_)
-    except lb.LabelError as exc:
-        raise _fail(exc) from None
+    return lb.run_frames(settings.data_dir, run_id, set_)
 
 
 @router.get(
@@ -86,10 +79,7 @@ def list_frames(
 )
 def frame_image(run_id: int, index: int, settings: SettingsDep) -> Response:
     """One kept frame (JPEG, as stored)."""
-    try:
-        _, path = lb.frame_record(settings.data_dir, run_id, index)
-    except lb.LabelError as exc:
-        raise _fail(exc) from None
+    _, path = lb.frame_record(settings.data_dir, run_id, index)
     return FileResponse(path, media_type="image/jpeg", headers={"Cache-Control": "private, max-age=3600"})
 
 
@@ -97,10 +87,7 @@ def frame_image(run_id: int, index: int, settings: SettingsDep) -> Response:
 def mark_frames(run_id: int, body: MarkBody, s: SessionDep, settings: SettingsDep) -> dict[str, Any]:
     """Mark (``marked: true``) or unmark frames for labelling; answers the run's marked frames."""
     _run(s, run_id)
-    try:
-        return {"run_id": run_id, "marked": lb.set_marks(settings.data_dir, run_id, body.indices, body.marked)}
-    except lb.LabelError as exc:
-        raise _fail(exc) from None
+    return {"run_id": run_id, "marked": lb.set_marks(settings.data_dir, run_id, body.indices, body.marked)}
 
 
 @router.get(
@@ -113,10 +100,7 @@ def frame_proposal(run_id: int, index: int, s: SessionDep, settings: SettingsDep
     perception (SAM-TP where a checkpoint is configured), else the classical model. ``X-Genie-Model``
     names the model."""
     run = _run(s, run_id)
-    try:
-        _, path = lb.frame_record(settings.data_dir, run_id, index)
-    except lb.LabelError as exc:
-        raise _fail(exc) from None
+    _, path = lb.frame_record(settings.data_dir, run_id, index)
     perception = run.perception or "classical"
     mask, name = lb.proposal(path, perception, settings.samtp_checkpoint)
     return Response(lb.png_mask(mask), media_type="image/png", headers={"X-Genie-Model": name})
@@ -130,10 +114,7 @@ def list_sets(settings: SettingsDep) -> list[dict[str, Any]]:
 
 @router.get("/labels/{name}", dependencies=[Read], responses=_422)
 def show_set(name: str, settings: SettingsDep) -> dict[str, Any]:
-    try:
-        return lb.describe(lb.set_dir(settings.data_dir, name, must_exist=True))
-    except lb.LabelError as exc:
-        raise _fail(exc) from None
+    return lb.describe(lb.set_dir(settings.data_dir, name, must_exist=True))
 
 
 @router.post("/labels/{name}/frames", status_code=status.HTTP_201_CREATED, dependencies=[Write], responses=_422)
@@ -146,10 +127,7 @@ def save_label(name: str, body: LabelBody, s: SessionDep, settings: SettingsDep)
     except (binascii.Error, ValueError):
         raise HTTPException(422, "mask: not base64 (send the PNG as base64 or a data: URL)") from None
     extra = {k: v for k, v in (("proposal", body.proposal), ("edited", body.edited)) if v is not None}
-    try:
-        return lb.save_label(settings.data_dir, name, body.run_id, body.index, png, extra)
-    except lb.LabelError as exc:
-        raise _fail(exc) from None
+    return lb.save_label(settings.data_dir, name, body.run_id, body.index, png, extra)
 
 
 @router.get(
@@ -159,10 +137,7 @@ def save_label(name: str, body: LabelBody, s: SessionDep, settings: SettingsDep)
 )
 def label_mask(name: str, run_id: int, index: int, settings: SettingsDep) -> Response:
     """The saved label of a run's frame in the set (PNG, 255 = ground), to edit it again."""
-    try:
-        path = lb.label_mask(settings.data_dir, name, run_id, index)
-    except lb.LabelError as exc:
-        raise _fail(exc) from None
+    path = lb.label_mask(settings.data_dir, name, run_id, index)
     return FileResponse(path, media_type="image/png", headers={"Cache-Control": "no-store"})
 
 
@@ -175,10 +150,7 @@ def label_mask(name: str, run_id: int, index: int, settings: SettingsDep) -> Res
 def start_finetune(name: str, body: FineTuneBody, settings: SettingsDep, fine: JobsDep) -> dict[str, Any]:
     """Fine-tune the ground model on the set's ``dev`` split, in a process of its own; poll
     ``/api/finetune/{job_id}`` for the step and the loss curve."""
-    try:
-        root: Path = lb.set_dir(settings.data_dir, name, must_exist=True)
-    except lb.LabelError as exc:
-        raise _fail(exc) from None
+    root: Path = lb.set_dir(settings.data_dir, name, must_exist=True)
     if not lb.describe(root)["images"]:
         raise HTTPException(422, f"labelled set {name!r} has no frames yet")
     try:
