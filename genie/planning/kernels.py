@@ -77,6 +77,11 @@ def lloyd(features: np.ndarray, centres0: np.ndarray, ks: np.ndarray, iterations
     runs = ks.size
     labels = np.empty((runs, n), np.int64)
     inertia = np.zeros(runs)
+    # points along the inner axis: the distance of every point to one centre is a loop the compiler
+    # vectorises, each point's sum still taken over the dimensions in order
+    columns = np.ascontiguousarray(features.T)
+    dist = np.empty(n)
+    best_d = np.empty(n)
     for r in range(runs):
         k = ks[r]
         centres = centres0[r, :k].copy()
@@ -84,20 +89,23 @@ def lloyd(features: np.ndarray, centres0: np.ndarray, ks: np.ndarray, iterations
         sums = np.empty((k, dims))
         counts = np.empty(k, np.int64)
         for _ in range(iterations):
+            best = np.zeros(n, np.int64)
+            best_d[:] = np.inf
+            for c in range(k):
+                dist[:] = 0.0
+                for t in range(dims):
+                    ct = centres[c, t]
+                    for i in range(n):
+                        e = columns[t, i] - ct
+                        dist[i] += e * e
+                for i in range(n):
+                    if dist[i] < best_d[i]:  # ties go to the lower centre
+                        best_d[i] = dist[i]
+                        best[i] = c
             changed = False
             for i in range(n):
-                best, best_d = 0, np.inf
-                for c in range(k):
-                    d = 0.0
-                    for t in range(dims):
-                        e = features[i, t] - centres[c, t]
-                        d += e * e
-                        if d >= best_d:  # partial sums only grow: this centre cannot win
-                            break
-                    if d < best_d:
-                        best, best_d = c, d
-                if lab[i] != best:
-                    lab[i] = best
+                if lab[i] != best[i]:
+                    lab[i] = best[i]
                     changed = True
             if not changed:
                 break
