@@ -58,7 +58,7 @@ def silhouette(distances: np.ndarray, labels: np.ndarray, index: np.ndarray | No
     ``index``: point i's distances are row index[i] of ``distances`` (default: row i)."""
     index = np.arange(labels.size) if index is None else index.astype(np.int64)
     d = np.ascontiguousarray(distances, dtype=np.float64)
-    return float(kernels.silhouette(d, index, labels.astype(np.int64)))
+    return float(kernels.silhouettes(d, index, labels.astype(np.int64)[None, :])[0])
 
 
 def cluster_paths(

@@ -7,7 +7,9 @@ loop nest that does what a chain of those calls did, with the same definitions (
 to the lower index, empty clusters keep their centre, a path is cut at its first blocked point).
 
 Signatures are given, so the kernels compile when this module is first imported and load from numba's
-on-disk cache after that: no plan, in a test or on the robot, waits for a compiler.
+on-disk cache after that: no plan, in a test or on the robot, waits for a compiler. They stay in this one
+file because numba's cache is keyed by the file a kernel lives in: a kernel calling one from another file
+would keep a stale compiled copy of it after that file changed.
 """
 
 from __future__ import annotations
@@ -129,43 +131,6 @@ def lloyd(features: np.ndarray, centres0: np.ndarray, ks: np.ndarray, iterations
         labels[r] = lab
         inertia[r] = total
     return labels, inertia
-
-
-@njit("f8(f8[:, :], i8[:], i8[:])", **_OPTS)
-def silhouette(distances: np.ndarray, idx: np.ndarray, labels: np.ndarray) -> float:
-    """Mean silhouette coefficient from a precomputed distance matrix (scikit-learn's definition:
-    a point alone in its cluster scores 0); -1 when fewer than two clusters are used. Point i's
-    distances are row ``idx[i]`` of ``distances``."""
-    n = labels.size
-    k = 0
-    for i in range(n):
-        k = max(k, labels[i] + 1)
-    counts = np.zeros(k, np.int64)
-    for i in range(n):
-        counts[labels[i]] += 1
-    used = 0
-    for c in range(k):
-        if counts[c] > 0:
-            used += 1
-    if used < 2:
-        return -1.0
-    sums = np.empty(k)
-    total = 0.0
-    for i in range(n):
-        sums[:] = 0.0
-        row = idx[i]
-        for j in range(n):
-            sums[labels[j]] += distances[row, idx[j]]
-        own = labels[i]
-        if counts[own] <= 1:
-            continue
-        a = sums[own] / (counts[own] - 1)
-        b = np.inf
-        for c in range(k):
-            if c != own and counts[c] > 0:
-                b = min(b, sums[c] / counts[c])
-        total += (b - a) / max(max(a, b), 1e-12)
-    return total / n
 
 
 @njit("b1[:](f8[:, :], f8[:, :], b1[:, :])", **_OPTS)
@@ -565,7 +530,9 @@ def merge_groups(
 
 @njit("f8[:](f8[:, :], i8[:], i8[:, :])", **_OPTS)
 def silhouettes(distances: np.ndarray, idx: np.ndarray, labels: np.ndarray) -> np.ndarray:
-    """:func:`silhouette` of several labellings of the same points, reading each distance once."""
+    """Mean silhouette coefficient of several labellings of the same points (scikit-learn's definition: a
+    point alone in its cluster scores 0; -1 when fewer than two clusters are used), reading each distance
+    once. Point i's distances are row ``idx[i]`` of ``distances`` (the bank's matrix, not a copy)."""
     runs, n = labels.shape
     k = 0
     for r in range(runs):
