@@ -1,5 +1,5 @@
 """Benchmarks: planner (ours vs the authors' method, same maps), BEV projection, simulator FPS, SAM-TP,
-the ground model against its 30 ms budget.
+the ground model against its 30 ms budget, lock-step mission throughput (simulated seconds per CPU second).
 
 Prints a short table and writes <out>/bench_<name>.json and a PNG plot next to it. Quote medians
 and ratios; these machines are shared and noisy.
@@ -11,7 +11,9 @@ import argparse
 import json
 from pathlib import Path
 
-BUILTIN = ["planner", "bev", "sim", "perception", "ground"]
+BUILTIN = ["planner", "bev", "sim", "perception", "ground", "lockstep"]
+#: what ``all`` runs: lockstep drives whole missions for minutes, so it runs only when named
+ALL = [n for n in BUILTIN if n != "lockstep"]
 
 
 def plugin_benchmarks() -> dict[str, str]:
@@ -29,11 +31,11 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     plugins = list(plugin_benchmarks())
     extra = f"; also: {', '.join(plugins)}" if plugins else ""
     parser.add_argument(
-        "what", choices=[*BUILTIN, "all", *plugins], help=f"which benchmark (all = {', '.join(BUILTIN)}{extra})"
+        "what", choices=[*BUILTIN, "all", *plugins], help=f"which benchmark (all = {', '.join(ALL)}{extra})"
     )
     parser.add_argument("--out", type=Path, default=Path("out/bench"), help="folder for JSON and PNG")
     parser.add_argument("--maps", type=int, default=60, help="planner: number of synthetic maps")
-    parser.add_argument("--repeats", type=int, default=5, help="timed runs per map / frame batch")
+    parser.add_argument("--repeats", type=int, default=5, help="timed runs per map / frame batch / lockstep mission")
     parser.add_argument("--seed", type=int, default=2026, help="planner: map seed")
     parser.add_argument(
         "--authors-code", type=Path, default=None, metavar="DIR",
@@ -41,6 +43,18 @@ def add_arguments(parser: argparse.ArgumentParser) -> None:
     )  # fmt: skip
     parser.add_argument("--checkpoint", default=None, help="perception: SAM-TP file (default $GENIE_SAMTP_CHECKPOINT)")
     parser.add_argument("--compile", action="store_true", help="perception: also time torch.compile (slow to build)")
+    parser.add_argument("--seconds", type=float, default=120.0, help="lockstep: simulated seconds per mission")
+    parser.add_argument(
+        "--scenarios", nargs="+", default=["01_campus_loop"], metavar="NAME",
+        help="lockstep: bundled scenarios (or family@seed worlds) to drive",
+    )  # fmt: skip
+    parser.add_argument(
+        "--camera-scale", type=float, default=0.5, help="lockstep: front camera resolution, as genie eval missions"
+    )
+    parser.add_argument(
+        "--loopback", action="store_true",
+        help="lockstep: also time the same missions with the simulator served on a loopback port",
+    )  # fmt: skip
 
 
 def _planner(args: argparse.Namespace) -> dict:
@@ -53,13 +67,18 @@ def _planner(args: argparse.Namespace) -> dict:
     rows = [(k, f"{v['median_ms']:.2f}", f"{v['p90_ms']:.2f}") for k, v in r["plan_ms"].items()]
     print(table(rows, ("plan time", "median ms", "p90 ms")))
     print(
+        "CPU time of the planning thread (median ms): "
+        + ", ".join(f"{k} {v['median_ms']:.2f}" for k, v in r["plan_cpu_ms"].items())
+    )
+    print(
         f"speed-up (median of per-map ratios, default bank): {r['speedup_median_paired']:.1f}x; "
         f"at the authors' bank size: {r['speedup_277_vs_reference']:.1f}x"
     )
     if "speedup_vs_authors_code_median_paired" in r:
         print(
             f"speed-up against the authors' own code (same maps, same run): "
-            f"{r['speedup_vs_authors_code_median_paired']:.1f}x with their bank passed in, "
+            f"{r['speedup_vs_authors_code_median_paired']:.1f}x with their bank passed in "
+            f"({r['speedup_vs_authors_code_cpu_median_paired']:.1f}x in CPU time), "
             f"{r['speedup_vs_authors_code_default_call']:.0f}x against their default call (bank sampled every call)"
         )
     print("stages (median ms): " + ", ".join(f"{k} {v:.2f}" for k, v in r["stage_median_ms"].items()))
@@ -157,13 +176,70 @@ def _ground(args: argparse.Namespace) -> dict:
     return r
 
 
+def _lockstep(args: argparse.Namespace) -> dict:
+    from genie.bench import lockstep
+    from genie.bench.stats import table
+
+    print(
+        f"lockstep: {args.seconds:g} s simulated, {args.repeats} runs per scenario, classical + fusion + "
+        f"stop-and-go, camera scale {args.camera_scale:g}, one thread, no recording"
+    )
+    transports = ("auto", "loopback") if args.loopback else ("auto",)
+    r = lockstep.run(
+        seconds=args.seconds, scenarios=tuple(args.scenarios), runs=args.repeats, camera_scale=args.camera_scale,
+        transports=transports,
+    )  # fmt: skip
+    rows = [
+        (
+            f"{name} ({tr})",
+            f"{c['loop_x_cpu_median']:.2f}",
+            f"{c['loop_x_wall_median']:.2f}",
+            f"{c['x_cpu_median']:.2f}",
+            f"{c['setup_cpu_s_median']:.1f}",
+        )
+        for tr, cases in r["transports"].items()
+        for name, c in cases.items()
+    ]
+    print(table(rows, ("mission (SDK transport)", "x CPU (loop)", "x wall (loop)", "x CPU (whole run)", "setup CPU s")))
+    first = next(iter(next(iter(r["transports"].values())).values()))
+    rows = [
+        (k, f"{v * 1e3 / args.seconds:.1f}", f"{first['stage_share'][k] * 100:.1f}")
+        for k, v in first["stage_cpu_s_median"].items()
+    ]
+    print(table(rows, ("stage (first scenario, in process)", "CPU ms per simulated s", "share %")))
+    print(
+        f"median over scenarios: {r['loop_x_cpu_median_all']:.2f}x real time per CPU second in the loop, "
+        f"{r['x_cpu_median_all']:.2f}x with setup (target {r['target_x']:.0f}x)"
+    )
+    return r
+
+
 def _plot(name: str, result: dict, path: Path) -> None:
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    if name == "sim":
+    if name == "lockstep":
+        fig, a = plt.subplots(figsize=(8, 4))
+        cases = result["transports"]["auto"]
+        n = len(cases)
+        h = 0.8 / n
+        stages = list(next(iter(cases.values()))["stage_share"])
+        for i, (scenario, c) in enumerate(cases.items()):
+            y = [k + (i - (n - 1) / 2) * h for k in range(len(stages))]
+            a.barh(y, [100 * c["stage_share"].get(s, 0.0) for s in stages], height=h, label=scenario)
+        a.set_yticks(range(len(stages)), stages, fontsize=8)
+        a.invert_yaxis()
+        a.set_xlabel("share of the loop's CPU time (%)")
+        a.set_title(
+            f"lock-step mission, {result['sim_seconds']:g} s simulated: {result['loop_x_cpu_median_all']:.2f}x real "
+            f"time per CPU second (target {result['target_x']:.0f}x)",
+            fontsize=9,
+        )
+        if n > 1:
+            a.legend(fontsize=8)
+    elif name == "sim":
         fig, a = plt.subplots(figsize=(7, 3.5))
         names = list(result["cases"])
         a.barh(names, [result["cases"][n]["fps_median"] for n in names], color="tab:blue")
@@ -236,8 +312,11 @@ def run(args: argparse.Namespace) -> int:
     args.out.mkdir(parents=True, exist_ok=True)
     if args.what not in BUILTIN and args.what != "all":
         return _plugin(args.what, args)
-    todo = BUILTIN if args.what == "all" else [args.what]
-    runners = {"planner": _planner, "bev": _bev, "sim": _sim, "perception": _perception, "ground": _ground}
+    todo = ALL if args.what == "all" else [args.what]
+    runners = {
+        "planner": _planner, "bev": _bev, "sim": _sim, "perception": _perception, "ground": _ground,
+        "lockstep": _lockstep,
+    }  # fmt: skip
     for name in todo:
         result = runners[name](args)
         path = args.out / f"bench_{name}.json"

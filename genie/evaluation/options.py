@@ -37,6 +37,10 @@ class RunOptions:
     #: lock-step only: each perception cycle delivers this many simulated seconds after it started (a model
     #: that slow, e.g. SAM-TP on a CPU, with the classical one's masks); real time has its model's own latency
     perception_latency_s: float = 0.0
+    #: how the navigator reaches the built-in simulator's SDK app: ``auto`` = in process on the lock-step clock
+    #: (the same app, routes and JSON, without sockets or a server thread), on a loopback port otherwise;
+    #: ``loopback`` always serves it on a port (the HTTP stack a real SDK has)
+    sim_transport: str = "auto"
 
     def recording_config(self) -> RecordingConfig:
         return RecordingConfig(frame_every_s=self.rrd_frame_every_s, frame_width=self.rrd_frame_width)

@@ -33,7 +33,7 @@ from missions import Mission
 RESULTS_FILE = "runs.jsonl"
 
 #: run options that change where a run writes or how it records, not what it does
-_NOT_IN_KEY = frozenset({"out_dir", "rrd", "rrd_frame_every_s", "rrd_frame_width", "vlm"})
+_NOT_IN_KEY = frozenset({"out_dir", "rrd", "rrd_frame_every_s", "rrd_frame_width", "vlm", "sim_transport"})
 
 
 @functools.cache

@@ -2,8 +2,9 @@
 
 Shared by ``genie mission run`` and the mission-suite evaluation, so a headless run and an evaluation run
 are the same code path. With no rover URL the mission's scenario is loaded into the built-in simulator
-(its checkpoints replaced by the mission's), served over the real SDK HTTP API on a loopback port, and
-driven on the lock-step clock by default: repeatable, and as fast as this machine computes.
+(its checkpoints replaced by the mission's) and driven through its SDK HTTP API on the lock-step clock by
+default: repeatable, and as fast as this machine computes. On that clock the navigator calls the SDK app in
+process (:mod:`genie.sim.in_process`); otherwise the app is served on a loopback port.
 """
 
 from __future__ import annotations
@@ -84,16 +85,21 @@ async def _run_mission(
     url = opts.rover_url
     profile = get_profile(opts.robot)
     scenario = None
+    sdk: httpx.AsyncClient | None = None  #: the simulator's app in process (lock-step), shared by every client
     if url is None:
-        from genie.sim.server import ServerThread
         from genie.sim.simulator import Simulator
 
         scenario = scenario_for(mission, opts)
         sim = Simulator(scenario)
         profile = sim.profile
-        server = ServerThread(sim).start()
-        url = server.url
-    clock = _lockstep_clock(url) if sim is not None and opts.clock == "lockstep" else None
+        if _in_process(opts, stopper):
+            sdk, url = _in_process_client(sim)
+        else:
+            from genie.sim.server import ServerThread
+
+            server = ServerThread(sim).start()
+            url = server.url
+    clock = _lockstep_clock(url, sdk) if sim is not None and opts.clock == "lockstep" else None
     model = build_model(
         opts.perception, opts.samtp_checkpoint, url if sim is not None else None, profile.camera, profile.mount
     )
@@ -101,7 +107,7 @@ async def _run_mission(
     cfg = opts.navigator_config(mission, limit, 1 if scenario is not None and is_dark(scenario) else None)
     targets = mission_targets(mission)
     out = Path(opts.out_dir) if opts.out_dir else None
-    rover = EarthRoverClient(url, timeout_s=30.0 if clock is not None else 5.0)
+    rover = EarthRoverClient(url, timeout_s=30.0 if clock is not None else 5.0, client=sdk)
     nav = Navigator(rover, model, profile, cfg, targets=targets, clock=clock, vlm=opts.vlm)
     recorder = _recorder(out, nav, opts, cfg, targets) if out is not None and opts.rrd else None
     _listen(nav, recorder, progress)
@@ -113,7 +119,7 @@ async def _run_mission(
         if sim is not None:
             if clock is not None:
                 await clock.sleep(0.5)  # let the final stop reach the simulated rover
-            truth = await _sim_truth(url)
+            truth = await _sim_truth(url, sdk)
         if stopper.signum is not None:
             # the navigator's own stop went through its client; one more on a fresh connection, checked,
             # is what the operator is told about
@@ -130,6 +136,8 @@ async def _run_mission(
             recorder.close()
         if server is not None:
             server.stop()
+        if sdk is not None:
+            await sdk.aclose()
     score = _score(rules, mission, result, truth, limit)
     record = {
         "kind": "genie.mission_run",
@@ -152,10 +160,34 @@ async def _run_mission(
     return record
 
 
-def _lockstep_clock(url: str) -> SimStepClock:
+def _lockstep_clock(url: str, client: httpx.AsyncClient | None = None) -> SimStepClock:
     from genie.evaluation.simclock import SimStepClock
 
-    return SimStepClock(url)
+    return SimStepClock(url, client=client)
+
+
+def _in_process(opts: RunOptions, stopper: SignalStop) -> bool:
+    """Does the navigator reach the built-in simulator's app in process? On the lock-step clock nothing waits
+    for the wall clock, so sockets, a server thread and its ticker change nothing in the run and only cost
+    time. A run that may confirm a stop on a fresh connection after a signal, and a model that reads the
+    simulator's ground truth by URL, get the loopback server."""
+    if opts.sim_transport not in ("auto", "loopback"):
+        raise ValueError(f"sim_transport must be auto or loopback, got {opts.sim_transport!r}")
+    return (
+        opts.sim_transport == "auto"
+        and opts.clock == "lockstep"
+        and opts.perception != "ground-truth"
+        and not stopper.signals
+    )
+
+
+def _in_process_client(sim: Any) -> tuple[httpx.AsyncClient, str]:
+    """An HTTP client on the simulator's SDK app in this process (:mod:`genie.sim.in_process`), and its URL."""
+    from genie.sim.in_process import BASE_URL, InProcessClient
+    from genie.sim.server import create_app
+
+    sim.warm()  # what the server does before it starts: the first frame request is then not the slow one
+    return InProcessClient(create_app(sim)), BASE_URL
 
 
 def _recorder(out: Path, nav: Navigator, opts: RunOptions, cfg: NavigatorConfig, targets: list[Target]) -> Any:
@@ -169,10 +201,13 @@ def _recorder(out: Path, nav: Navigator, opts: RunOptions, cfg: NavigatorConfig,
     return recorder
 
 
-async def _sim_truth(url: str) -> dict[str, Any]:
+async def _sim_truth(url: str, client: httpx.AsyncClient | None = None) -> dict[str, Any]:
     """What the simulator knows and the navigator does not: where the rover really is, its collisions."""
-    async with httpx.AsyncClient(base_url=url, timeout=30) as h:
-        st = (await h.get("/sim/state")).json()
+    if client is not None:
+        st = (await client.get("/sim/state")).json()
+    else:
+        async with httpx.AsyncClient(base_url=url, timeout=30) as h:
+            st = (await h.get("/sim/state")).json()
     truth = {k: st[k] for k in ("east_m", "north_m", "collisions", "flipped", "flip_reason", "odometer_m")}
     truth["final_speed_mps"] = st["speed_mps"]
     truth["final_command"] = st["command"]

@@ -14,9 +14,11 @@ import httpx
 class SimStepClock:
     """``now()`` = simulated seconds stepped so far; ``sleep(s)`` steps the simulator by ``s``."""
 
-    def __init__(self, base_url: str, min_step_s: float = 0.02) -> None:
+    def __init__(self, base_url: str, min_step_s: float = 0.02, client: httpx.AsyncClient | None = None) -> None:
+        """``client``: a client to the simulator's app that the caller owns (e.g. in process); else one of its own."""
         self.base_url = base_url.rstrip("/")
-        self.http = httpx.AsyncClient(base_url=self.base_url, timeout=httpx.Timeout(30.0))
+        self._own = client is None
+        self.http = client or httpx.AsyncClient(base_url=self.base_url, timeout=httpx.Timeout(30.0))
         self.t = 0.0
         self.min_step_s = min_step_s
 
@@ -31,4 +33,5 @@ class SimStepClock:
         self.t += seconds
 
     async def aclose(self) -> None:
-        await self.http.aclose()
+        if self._own:
+            await self.http.aclose()

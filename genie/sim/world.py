@@ -96,6 +96,7 @@ class Pedestrians:
     rgb: np.ndarray = field(default_factory=lambda: np.zeros((0, 3), np.float32))
     radius_m: float = 0.25
     height_m: float = 1.7
+    _length: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)  #: (data, each walk's length)
 
     def add(self, a: tuple[float, float], b: tuple[float, float], speed: float, phase: float, rgb) -> None:
         self.data = np.vstack([self.data, [a[0], a[1], b[0], b[1], speed, phase]])
@@ -109,7 +110,9 @@ class Pedestrians:
         if len(self.data) == 0:
             return np.zeros((0, 2))
         a, b = self.data[:, 0:2], self.data[:, 2:4]
-        length = np.maximum(np.linalg.norm(b - a, axis=1), 1e-6)
+        if self._length is None or self._length[0] is not self.data:  # asked every 20 ms step: walks are fixed
+            self._length = (self.data, np.maximum(np.linalg.norm(b - a, axis=1), 1e-6))
+        length = self._length[1]
         s = (t + self.data[:, 5]) * self.data[:, 4] / length  # segment lengths walked
         f = np.abs((s % 2.0) - 1.0)  # triangle wave 1 → 0 → 1
         return b + (a - b) * f[:, None]
@@ -139,6 +142,9 @@ class World:
     #: (N_MATERIALS, 3) daylight mean colour per material, where the world's differ from the table's
     ground_rgb: np.ndarray | None = None
     _blocked: np.ndarray | None = field(default=None, repr=False)
+    #: (the obstacle array it was taken from, its blocking rows)
+    _blocking_cyl: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
+    _blocking_box: tuple[np.ndarray, np.ndarray] | None = field(default=None, repr=False)
 
     # -- raster indexing -------------------------------------------------------------------------
 
@@ -163,18 +169,31 @@ class World:
         return ((y - self.y0) / self.resolution_m, (x - self.x0) / self.resolution_m)
 
     def material_at(self, x: np.ndarray | float, y: np.ndarray | float) -> np.ndarray:
+        if isinstance(x, float) and isinstance(y, float) and math.isfinite(x) and math.isfinite(y):
+            # one point (the dynamics asks twice a 20 ms step): the same truncation and clip as :meth:`cell`,
+            # without numpy's per-call cost on scalars
+            ny, nx = self.shape
+            ix = min(max(int((x - self.x0) / self.resolution_m), 0), nx - 1)
+            iy = min(max(int((y - self.y0) / self.resolution_m), 0), ny - 1)
+            return self.material[iy, ix]
         iy, ix = self.cell(x, y)
         return self.material[iy, ix]
 
     # -- obstacles -------------------------------------------------------------------------------
 
     def blocking_cylinders(self) -> np.ndarray:
+        """The cylinders a robot can hit (cached: the collision test asks every 20 ms step)."""
         c = self.cylinders.data
-        return c[c[:, 3] < _BLOCK_BELOW_M] if len(c) else c
+        if self._blocking_cyl is None or self._blocking_cyl[0] is not c:
+            self._blocking_cyl = (c, c[c[:, 3] < _BLOCK_BELOW_M] if len(c) else c)
+        return self._blocking_cyl[1]
 
     def blocking_boxes(self) -> np.ndarray:
+        """The boxes a robot can hit (cached as the cylinders are)."""
         b = self.boxes.data
-        return b[b[:, 5] < _BLOCK_BELOW_M] if len(b) else b
+        if self._blocking_box is None or self._blocking_box[0] is not b:
+            self._blocking_box = (b, b[b[:, 5] < _BLOCK_BELOW_M] if len(b) else b)
+        return self._blocking_box[1]
 
     def blocked(self) -> np.ndarray:
         """(ny, nx) uint8 1 where a static obstacle stands on the ground (cached)."""
@@ -192,8 +211,9 @@ class World:
         return self._blocked
 
     def invalidate(self) -> None:
-        """Call after editing obstacles or materials by hand."""
+        """Call after editing obstacles or materials by hand (``add`` needs no call: it makes new arrays)."""
         self._blocked = None
+        self._blocking_cyl = self._blocking_box = self.pedestrians._length = None
 
     def collides(self, x: float, y: float, yaw: float, length: float, width: float, t: float) -> bool:
         """Does a robot footprint (oriented rectangle) at (x, y, yaw) touch an obstacle at time ``t``?"""

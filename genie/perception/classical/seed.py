@@ -38,5 +38,23 @@ def seed_distance(f: np.ndarray, model: SeedModel) -> np.ndarray:
     """Per-pixel Mahalanobis distance of the features ``f`` from ``model``."""
     mu, icov = model
     diff = (f - mu.astype(np.float32)).reshape(-1, f.shape[2])
-    d2 = np.einsum("ni,ij,nj->n", diff, icov.astype(np.float32), diff).reshape(f.shape[:2])
+    d2 = mahalanobis2(diff, icov.astype(np.float32)).reshape(f.shape[:2])
     return np.sqrt(np.maximum(d2, 0.0))
+
+
+def mahalanobis2(diff: np.ndarray, icov: np.ndarray) -> np.ndarray:
+    """``einsum("ni,ij,nj->n", diff, icov, diff)`` for float32, bit for bit, in a fraction of its time.
+
+    The three-operand einsum runs a scalar loop per pixel. Its sum, for each pixel, is the i-major, j-minor
+    sum of ``(diff_i * icov_ij) * diff_j`` in float32, from zero; the same sum here goes a whole feature plane
+    at a time (contiguous planes, one scratch array), so every rounding, and so every mask, stays the same.
+    """
+    planes = np.ascontiguousarray(diff.T)
+    acc = np.zeros(planes.shape[1], np.float32)
+    term = np.empty_like(acc)
+    for i in range(planes.shape[0]):
+        for j in range(planes.shape[0]):
+            np.multiply(planes[i], icov[i, j], out=term)
+            term *= planes[j]
+            acc += term
+    return acc
