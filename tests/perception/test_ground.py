@@ -6,19 +6,30 @@ from __future__ import annotations
 import json
 import math
 
+import cv2
 import numpy as np
 import pytest
 
 from genie.cli import main
+from genie.geometry.bev import BevProjector
+from genie.geometry.grid import GridSpec
 from genie.geometry.mount import CameraMount
 from genie.geometry.pinhole import PinholeCamera
+from genie.navigation.config import GuardConfig
+from genie.navigation.guard import CollisionGuard
 from genie.perception.data import split_samples
 from genie.perception.ground import GroundModel, PixelClassifier
 from genie.perception.ground.features import NAMES, frame_features
 from genie.perception.ground.fit import FitConfig, fit_classifier, pixel_set, randomise_appearance
+from genie.perception.ground.model import ZEBRA
 from genie.perception.metrics import iou
 from genie.perception.prior import TrapezoidPrior
+from genie.sim.scenarios import bundled, load_scenario
+from genie.sim.simulator import Simulator
 from tests.samtp_helpers import road_scene, write_dataset
+from tests.sim_helpers import sim_frames
+
+BEV_SIZE = (256, 144)  #: the navigator's BEV image size
 
 
 def test_features_are_finite_and_named():
@@ -53,7 +64,8 @@ def test_nothing_above_the_horizon_is_ground():
     f = (w / 2) / math.tan(math.radians(45))
     cam = PinholeCamera(w, h, f, f, w / 2, h / 2)
     mount = CameraMount(height_m=0.4, pitch_rad=math.radians(0.0))
-    out = GroundModel(camera=cam, mount=mount).predict(rgb)
+    # the horizon alone (the wall cue would take a frame that is all road, sky included, for a wall)
+    out = GroundModel(camera=cam, mount=mount, wall_cue=None).predict(rgb)
     assert out[: h // 2 - 3].max() < 0.05 and out[-10:].mean() > 0.6
     with pytest.raises(ValueError, match="both camera and mount"):
         GroundModel(camera=cam)
@@ -160,3 +172,70 @@ def test_clipped_and_dark_pixels_off_the_path_are_unknown_not_walls():
     assert not np.isnan(out[gt]).any()  # the reachable path is judged, never unknown
     plain = GroundModel(unknown_unexposed=False).predict(rgb)
     assert not np.isnan(plain).any()
+
+
+def _bev_parts(name: str) -> tuple[Simulator, BevProjector]:
+    sim = Simulator(load_scenario(bundled()[name]))
+    cam = sim.profile.camera.scaled(*BEV_SIZE)
+    return sim, BevProjector(cam, sim.profile.mount, GridSpec(120, 120, 8.0 / 120))
+
+
+def _bev(proj: BevProjector, trav: np.ndarray) -> np.ndarray:
+    small = cv2.resize(np.nan_to_num(trav, nan=0.5), BEV_SIZE, interpolation=cv2.INTER_AREA)
+    return proj.project(small).values
+
+
+def test_a_facade_the_classifier_takes_for_pavement_blocks_the_robot_in_front_of_it():
+    """mini_city: the Mini's nose 0.3 m from a grey facade. The classifier calls the wall ground and its
+    ground goes on above the horizon; the horizon cut alone hides that, the BEV in front of the robot
+    reads open and the navigator drove into the wall again and again."""
+    sim, proj = _bev_parts("07_mini_city")
+    prof = sim.profile
+    x = -66.9 - prof.footprint_length_m / 2 - 0.3  # the building's west face stands at x = -66.9
+    rgb = sim.renderer("front").render(x, -95.0, 0.0, 10.0, lamp=False).rgb
+    guard = CollisionGuard(GridSpec(120, 120, 8.0 / 120), prof, GuardConfig())
+
+    def guard_trips(model: GroundModel) -> bool:
+        return guard.blocked(np.clip(_bev(proj, model.predict(rgb)), 0.0, 1.0))
+
+    assert not guard_trips(GroundModel(camera=prof.camera, mount=prof.mount, wall_cue=None))  # the failure
+    assert guard_trips(GroundModel(camera=prof.camera, mount=prof.mount))
+
+
+@pytest.mark.parametrize("name", ["03_city_junctions", "06_glare_park", "07_mini_city"])
+def test_the_wall_cue_leaves_open_ground_open(name):
+    sim, proj = _bev_parts(name)
+    prof = sim.profile
+    with_cue = GroundModel(camera=prof.camera, mount=prof.mount)
+    without = GroundModel(camera=prof.camera, mount=prof.mount, wall_cue=None)
+    lost = ground = 0
+    for rgb, gt in sim_frames(name, 4, seed=5):
+        truth = _bev(proj, gt.astype(np.float32)) >= 0.5
+        was_open = (_bev(proj, without.predict(rgb)) >= 0.5) & truth
+        lost += int((was_open & (_bev(proj, with_cue.predict(rgb)) < 0.5)).sum())
+        ground += int(truth.sum())
+    assert lost <= 0.01 * ground
+
+
+def test_a_zebra_crossing_is_the_way_across():
+    """mini_city: the Mini on the kerb end of a crossing, facing along it. Its dark stripes look nothing
+    like the pavement under the robot, and without the stripe test the model reads half the crossing
+    blocked (the robot then never crosses the road where it is meant to). The test is opt-in
+    (``crossings=ZEBRA``): on the real corridor frames it fires on tiled floors."""
+    from genie.sim import materials as M
+    from genie.sim.groundtruth import traversability_mask
+    from tests.sim_helpers import pixel_materials
+
+    sim = Simulator(load_scenario(bundled()["07_mini_city"]))
+    prof = sim.profile
+    frame = sim.renderer("front").render(-58.7, -62.0, math.pi / 2, 10.0, lamp=False)
+    crossing = (traversability_mask(sim.world, frame) > 0) & np.isin(
+        pixel_materials(sim.world, frame), [M.CROSSWALK, M.PAINT]
+    )
+
+    def blocked_share(model: GroundModel) -> float:
+        return float((np.nan_to_num(model.predict(frame.rgb), nan=0.5)[crossing] < 0.5).mean())
+
+    assert crossing.sum() > 100_000
+    assert blocked_share(GroundModel(camera=prof.camera, mount=prof.mount, crossings=None)) > 0.4  # the failure
+    assert blocked_share(GroundModel(camera=prof.camera, mount=prof.mount, crossings=ZEBRA)) < 0.15
