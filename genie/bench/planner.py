@@ -18,7 +18,7 @@ from pathlib import Path
 
 import numpy as np
 
-from genie.bench.stats import summary, time_ms
+from genie.bench.stats import summary, time_ms, timed
 from genie.geometry.grid import GridSpec
 from genie.planning import STRATEGIES, Planner, PlannerConfig
 from genie.planning.bank import assemble_bank, build_bank, generate_paths
@@ -102,20 +102,6 @@ def run(
             return {"threads": 1, **_run(n_maps, repeats, seed, progress, authors_code)}
     finally:
         cv2.setNumThreads(threads)
-
-
-def timed(fn, repeats: int, warmup: int = 2) -> tuple[list[float], list[float]]:
-    """(wall ms, CPU ms) of each of ``repeats`` calls after ``warmup``. The CPU time is this thread's
-    own: on a shared machine it leaves out the time spent waiting for a core, which wall time does not."""
-    for _ in range(warmup):
-        fn()
-    wall, cpu = [], []
-    for _ in range(repeats):
-        t, c = time.perf_counter(), time.thread_time()
-        fn()
-        cpu.append((time.thread_time() - c) * 1e3)
-        wall.append((time.perf_counter() - t) * 1e3)
-    return wall, cpu
 
 
 def _run(n_maps: int, repeats: int, seed: int, progress, authors_code: str | Path | None) -> dict:

@@ -18,15 +18,23 @@ def summary(samples_ms: list[float] | np.ndarray) -> dict[str, float]:
     }
 
 
-def time_ms(fn: Callable[[], object], repeats: int, warmup: int = 2) -> list[float]:
+def timed(fn: Callable[[], object], repeats: int, warmup: int = 2) -> tuple[list[float], list[float]]:
+    """(wall ms, CPU ms) of each of ``repeats`` calls after ``warmup``. The CPU time is this thread's
+    own: on a shared machine it leaves out the time spent waiting for a core, which wall time does not."""
     for _ in range(warmup):
         fn()
-    out = []
+    wall, cpu = [], []
     for _ in range(repeats):
-        t = time.perf_counter()
+        t, c = time.perf_counter(), time.thread_time()
         fn()
-        out.append((time.perf_counter() - t) * 1e3)
-    return out
+        cpu.append((time.thread_time() - c) * 1e3)
+        wall.append((time.perf_counter() - t) * 1e3)
+    return wall, cpu
+
+
+def time_ms(fn: Callable[[], object], repeats: int, warmup: int = 2) -> list[float]:
+    """Wall ms of each of ``repeats`` calls after ``warmup``."""
+    return timed(fn, repeats, warmup)[0]
 
 
 def table(rows: list[tuple[str, ...]], header: tuple[str, ...]) -> str:
