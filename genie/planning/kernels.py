@@ -68,6 +68,39 @@ def score_paths(
     return free, costs, exits
 
 
+@njit(cache=True, nogil=True)
+def _nearest(columns: np.ndarray, centres: np.ndarray, best: np.ndarray, best_d: np.ndarray, dist: np.ndarray) -> None:
+    """Fill ``best`` with each point's nearest centre (ties to the lower centre) and ``best_d`` with its
+    squared distance. Points lie along the inner axis of ``columns`` (dims, n): the distance of every point
+    to one centre is a loop the compiler vectorises, each point's sum still taken over the dimensions in
+    order. ``dist`` is scratch."""
+    dims, n = columns.shape
+    best[:] = 0
+    best_d[:] = np.inf
+    for c in range(centres.shape[0]):
+        dist[:] = 0.0
+        for t in range(dims):
+            ct = centres[c, t]
+            for i in range(n):
+                e = columns[t, i] - ct
+                dist[i] += e * e
+        for i in range(n):
+            if dist[i] < best_d[i]:
+                best_d[i] = dist[i]
+                best[i] = c
+
+
+@njit(cache=True, nogil=True)
+def _mean_rows(features: np.ndarray) -> np.ndarray:
+    """Mean of the rows, summed in row order."""
+    n, dims = features.shape
+    mean = np.zeros(dims)
+    for i in range(n):
+        for t in range(dims):
+            mean[t] += features[i, t]
+    return mean / n
+
+
 @njit("Tuple((i8[:, :], f8[:]))(f8[:, :], f8[:, :, :], i8[:], i8)", **_OPTS)
 def lloyd(features: np.ndarray, centres0: np.ndarray, ks: np.ndarray, iterations: int) -> tuple[np.ndarray, np.ndarray]:
     """Lloyd's k-means for several runs; run r starts from ``centres0[r, :ks[r]]``.
@@ -79,11 +112,10 @@ def lloyd(features: np.ndarray, centres0: np.ndarray, ks: np.ndarray, iterations
     runs = ks.size
     labels = np.empty((runs, n), np.int64)
     inertia = np.zeros(runs)
-    # points along the inner axis: the distance of every point to one centre is a loop the compiler
-    # vectorises, each point's sum still taken over the dimensions in order
     columns = np.ascontiguousarray(features.T)
-    dist = np.empty(n)
+    best = np.empty(n, np.int64)
     best_d = np.empty(n)
+    dist = np.empty(n)
     for r in range(runs):
         k = ks[r]
         centres = centres0[r, :k].copy()
@@ -91,19 +123,7 @@ def lloyd(features: np.ndarray, centres0: np.ndarray, ks: np.ndarray, iterations
         sums = np.empty((k, dims))
         counts = np.empty(k, np.int64)
         for _ in range(iterations):
-            best = np.zeros(n, np.int64)
-            best_d[:] = np.inf
-            for c in range(k):
-                dist[:] = 0.0
-                for t in range(dims):
-                    ct = centres[c, t]
-                    for i in range(n):
-                        e = columns[t, i] - ct
-                        dist[i] += e * e
-                for i in range(n):
-                    if dist[i] < best_d[i]:  # ties go to the lower centre
-                        best_d[i] = dist[i]
-                        best[i] = c
+            _nearest(columns, centres, best, best_d, dist)
             changed = False
             for i in range(n):
                 if lab[i] != best[i]:
@@ -284,11 +304,7 @@ def farthest_first(features: np.ndarray, distances: np.ndarray, idx: np.ndarray,
     each time the point farthest from every seed chosen so far. Point i's distances are row ``idx[i]``
     of ``distances`` (the bank's matrix, so no sub-matrix is copied)."""
     n, dims = features.shape
-    mean = np.zeros(dims)
-    for i in range(n):
-        for t in range(dims):
-            mean[t] += features[i, t]
-    mean /= n
+    mean = _mean_rows(features)
     first, far = 0, -1.0
     for i in range(n):
         d = 0.0
@@ -611,11 +627,7 @@ def choose_clustering(
     max_k = max(1, ks.max()) if ks.size else 1
     scores = np.full(max_k + 1, np.nan)
     inertia = np.full(max_k + 1, np.nan)
-    mean = np.zeros(dims)
-    for i in range(n):
-        for t in range(dims):
-            mean[t] += features[i, t]
-    mean /= n
+    mean = _mean_rows(features)
     total = 0.0
     for i in range(n):
         for t in range(dims):
@@ -660,17 +672,7 @@ def nearest_centres(features: np.ndarray, sample_features: np.ndarray, sample_la
     for c in range(k):
         for t in range(dims):
             centres[c, t] /= max(counts[c], 1)
-    out = np.empty(features.shape[0], np.int64)
-    for i in range(features.shape[0]):
-        best, best_d = 0, np.inf
-        for c in range(k):
-            d = 0.0
-            for t in range(dims):
-                e = features[i, t] - centres[c, t]
-                d += e * e
-                if d >= best_d:
-                    break
-            if d < best_d:
-                best, best_d = c, d
-        out[i] = best
+    n = features.shape[0]
+    out = np.empty(n, np.int64)
+    _nearest(np.ascontiguousarray(features.T), centres, out, np.empty(n), np.empty(n))
     return out
